@@ -1,0 +1,410 @@
+"""Frozen, validated parameter dataclasses with the thesis defaults, and their YAML form.
+
+Every field documents its unit. Vectors of six are ordered (x, y, z, rx, ry, rz) in the control frame
+(origin at ``grasp``, axes of ``base_link``). Thesis equation numbers are cited where a default comes
+from the thesis; where it does not, the comment says where the value comes from.
+
+The YAML form is a nested mapping whose top-level keys are the fields of :class:`ControllerParams`
+(``wrench``, ``admittance``, ...). Unknown keys and out-of-range values raise :class:`ParameterError`
+naming the dotted key, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tempfile
+import typing
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, TypeVar
+
+import yaml
+
+from loadshare.errors import ParameterError
+
+Vec2 = tuple[float, float]
+Vec3 = tuple[float, float, float]
+Vec4 = tuple[float, float, float, float]
+Vec6 = tuple[float, float, float, float, float, float]
+
+ObstacleModel = Literal["thesis", "field"]
+ArmCommandMode = Literal["velocity", "position"]
+
+
+# --------------------------------------------------------------------------------------------------
+# validation helpers (shared by every dataclass below and by scenario files)
+# --------------------------------------------------------------------------------------------------
+def _as_floats(name: str, value: object, length: int | None = None) -> tuple[float, ...]:
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+        raise ParameterError(name, value, f"must be a list of {length or 'some'} numbers")
+    try:
+        out = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, "must contain numbers only") from None
+    if length is not None and len(out) != length:
+        raise ParameterError(name, value, f"must have exactly {length} elements, got {len(out)}")
+    if not all(math.isfinite(v) for v in out):
+        raise ParameterError(name, value, "must be finite (no NaN or Inf)")
+    return out
+
+
+def require_vector(
+    name: str,
+    value: object,
+    length: int,
+    *,
+    min_value: float | None = None,
+    max_value: float | None = None,
+    strict_min: bool = False,
+) -> tuple[float, ...]:
+    """Check that ``value`` is ``length`` finite numbers within bounds; return it as a tuple."""
+    out = _as_floats(name, value, length)
+    for v in out:
+        if min_value is not None and (v <= min_value if strict_min else v < min_value):
+            rel = ">" if strict_min else ">="
+            raise ParameterError(name, value, f"every element must be {rel} {min_value}")
+        if max_value is not None and v > max_value:
+            raise ParameterError(name, value, f"every element must be <= {max_value}")
+    return out
+
+
+def require_scalar(
+    name: str,
+    value: object,
+    *,
+    min_value: float | None = None,
+    max_value: float | None = None,
+    strict_min: bool = False,
+) -> float:
+    """Check that ``value`` is a finite number within bounds; return it as float."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(name, value, "must be a number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ParameterError(name, value, "must be finite (no NaN or Inf)")
+    if min_value is not None and (v <= min_value if strict_min else v < min_value):
+        rel = ">" if strict_min else ">="
+        bound = f"{rel} {min_value}" if max_value is None else f"in {'(' if strict_min else '['}{min_value}, {max_value}]"
+        raise ParameterError(name, value, f"must be {bound}")
+    if max_value is not None and v > max_value:
+        bound = f"<= {max_value}" if min_value is None else f"in [{min_value}, {max_value}]"
+        raise ParameterError(name, value, f"must be {bound}")
+    return v
+
+
+def require_choice(name: str, value: object, choices: Sequence[str]) -> str:
+    """Check that ``value`` is one of ``choices``."""
+    if value not in choices:
+        raise ParameterError(name, value, f"must be one of {', '.join(map(repr, choices))}")
+    return str(value)
+
+
+def require_bool(name: str, value: object) -> bool:
+    """Check that ``value`` is a bool (YAML true/false)."""
+    if not isinstance(value, bool):
+        raise ParameterError(name, value, "must be true or false")
+    return value
+
+
+def _set(obj: object, name: str, value: object) -> None:
+    object.__setattr__(obj, name, value)
+
+
+# --------------------------------------------------------------------------------------------------
+# parameter groups
+# --------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RobotParams:
+    """Robot description and the arm mount (SPEC §4).
+
+    The shipped URDF is the single source of geometry; the mount fields override its fixed
+    ``arm_mount`` joint in both the kinematics and the simulator, so one value moves both.
+    """
+
+    urdf_path: str = ""  # [path] empty: the shipped robots/thing.urdf
+    arm_mount_xyz_m: Vec3 = (0.0, 0.0, 0.30)  # [m] arm_base_link origin in base_link (SPEC §4)
+    arm_mount_yaw_rad: float = math.pi  # [rad] arm_base_link yaw in base_link (thesis fn. to 6.6)
+    board_length_m: float = 0.9144  # [m] carried board, three feet (thesis ch. 7)
+    board_mass_kg: float = 2.0  # [kg] assumed (SPEC §4)
+
+    def __post_init__(self) -> None:
+        _set(self, "arm_mount_xyz_m", require_vector("arm_mount_xyz_m", self.arm_mount_xyz_m, 3))
+        _set(self, "arm_mount_yaw_rad", require_scalar("arm_mount_yaw_rad", self.arm_mount_yaw_rad,
+                                                       min_value=-2 * math.pi, max_value=2 * math.pi))
+        if not isinstance(self.urdf_path, str):
+            raise ParameterError("urdf_path", self.urdf_path, "must be a path string ('' = shipped URDF)")
+        _set(self, "board_length_m", require_scalar("board_length_m", self.board_length_m,
+                                                    min_value=0.0, strict_min=True))
+        _set(self, "board_mass_kg", require_scalar("board_mass_kg", self.board_mass_kg, min_value=0.0))
+
+
+@dataclass(frozen=True)
+class WrenchParams:
+    """F/T pipeline (SPEC §5.1): gravity compensation, deadband, low-pass, saturation."""
+
+    payload_mass_kg: float = 2.3  # [kg] mass beyond the sensor (Robotiq 3F gripper, SPEC §4)
+    payload_com_m: Vec3 = (0.0, 0.0, 0.08)  # [m] payload centre of mass in the ft_sensor frame
+    gravity_mps2: float = 9.81  # [m/s²]
+    deadband_force_n: float = 1.0  # [N] continuous deadband half-width on |F| (10 σ of FT 300 noise)
+    deadband_torque_nm: float = 0.1  # [N·m] continuous deadband half-width on |M|
+    lowpass_cutoff_hz: float = 10.0  # [Hz] first-order low-pass; 0 disables it
+    saturation_force_n: float = 300.0  # [N] FT 300 range per force axis
+    saturation_torque_nm: float = 30.0  # [N·m] FT 300 range per torque axis
+    saturation_fraction: float = 0.95  # [-] a reading beyond this fraction of the range is a fault
+
+    def __post_init__(self) -> None:
+        _set(self, "payload_mass_kg", require_scalar("payload_mass_kg", self.payload_mass_kg, min_value=0.0))
+        _set(self, "payload_com_m", require_vector("payload_com_m", self.payload_com_m, 3))
+        _set(self, "gravity_mps2", require_scalar("gravity_mps2", self.gravity_mps2, min_value=0.0))
+        _set(self, "deadband_force_n", require_scalar("deadband_force_n", self.deadband_force_n, min_value=0.0))
+        _set(self, "deadband_torque_nm", require_scalar("deadband_torque_nm", self.deadband_torque_nm,
+                                                        min_value=0.0))
+        _set(self, "lowpass_cutoff_hz", require_scalar("lowpass_cutoff_hz", self.lowpass_cutoff_hz,
+                                                       min_value=0.0))
+        _set(self, "saturation_force_n", require_scalar("saturation_force_n", self.saturation_force_n,
+                                                        min_value=0.0, strict_min=True))
+        _set(self, "saturation_torque_nm", require_scalar("saturation_torque_nm", self.saturation_torque_nm,
+                                                          min_value=0.0, strict_min=True))
+        _set(self, "saturation_fraction", require_scalar("saturation_fraction", self.saturation_fraction,
+                                                         min_value=0.0, max_value=1.0, strict_min=True))
+
+
+@dataclass(frozen=True)
+class AdmittanceParams:
+    """Two-mass admittance (thesis 6.3–6.12), 6×6 diagonal matrices given by their diagonals.
+
+    Damping is given directly, never as a damping ratio. Only rows x, y, rz of (6.3) drive the base.
+    """
+
+    mass_ee: Vec6 = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)  # [kg, kg·m²] (6.7)
+    damping_ee: Vec6 = (8.0, 8.0, 8.0, 20.0, 20.0, 8.0)  # [N·s/m, N·m·s/rad] (6.8)
+    mass_base: Vec6 = (0.1, 0.1, 10.0, 10.0, 10.0, 0.1)  # [kg, kg·m²] (6.9)
+    damping_base: Vec6 = (20.0, 10.0, 0.0, 0.0, 0.0, 4.0)  # [N·s/m, N·m·s/rad] (6.10)
+    damping_coupling: Vec6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # [N·s/m, N·m·s/rad] D (6.11)
+    stiffness: Vec6 = (150.0, 150.0, 500.0, 500.0, 500.0, 100.0)  # [N/m, N·m/rad] K (6.12)
+    eq_position_arm_base_m: Vec3 = (-1.0, 0.0, 0.5)  # [m] X_eq position in arm_base_link (6.6)
+    # X_eq orientation of the grasp frame in base_link axes, quaternion (x, y, z, w). The grasp frame's
+    # x axis runs along the board toward the human, z up: identity holds the board horizontal and
+    # pointing forward. (The thesis' (0, 0, 0.7071, 0.7071) is the same pose in its tool convention.)
+    eq_quat_base_xyzw: Vec4 = (0.0, 0.0, 0.0, 1.0)
+    dt_min_s: float = 1e-4  # [s] measured dt below this is clamped up (and reported)
+    dt_max_s: float = 0.05  # [s] measured dt above this is clamped down (and reported as overrun)
+
+    def __post_init__(self) -> None:
+        for name in ("mass_ee", "mass_base"):
+            _set(self, name, require_vector(name, getattr(self, name), 6, min_value=0.0, strict_min=True))
+        for name in ("damping_ee", "damping_base", "damping_coupling", "stiffness"):
+            _set(self, name, require_vector(name, getattr(self, name), 6, min_value=0.0))
+        _set(self, "eq_position_arm_base_m", require_vector("eq_position_arm_base_m",
+                                                            self.eq_position_arm_base_m, 3))
+        q = require_vector("eq_quat_base_xyzw", self.eq_quat_base_xyzw, 4)
+        n = math.sqrt(sum(v * v for v in q))
+        if abs(n - 1.0) > 1e-3:
+            raise ParameterError("eq_quat_base_xyzw", self.eq_quat_base_xyzw,
+                                 f"must be a unit quaternion (x, y, z, w), norm is {n:.6f}")
+        _set(self, "eq_quat_base_xyzw", tuple(v / n for v in q))
+        _set(self, "dt_min_s", require_scalar("dt_min_s", self.dt_min_s, min_value=0.0, strict_min=True))
+        _set(self, "dt_max_s", require_scalar("dt_max_s", self.dt_max_s, min_value=self.dt_min_s))
+        for i, axis in enumerate(("x", "y", "z", "rx", "ry", "rz")):
+            if self.damping_ee[i] + self.damping_coupling[i] <= 0.0 and self.stiffness[i] <= 0.0:
+                raise ParameterError("damping_ee", self.damping_ee,
+                                     f"axis {axis}: damping_ee + damping_coupling must be > 0 when stiffness is 0")
+
+
+@dataclass(frozen=True)
+class CostmapParams:
+    """Thesis-mode local costmap with ROS costmap_2d semantics (Table 6.2, SPEC §5.3)."""
+
+    width_m: float = 3.0  # [m] rolling window width
+    height_m: float = 3.0  # [m] rolling window height
+    resolution_m: float = 0.03  # [m/cell]
+    # footprint polygon in base_link [m], counter-clockwise; Ridgeback 0.96 × 0.80 m (Table 6.2)
+    footprint_m: tuple[Vec2, ...] = ((0.48, 0.40), (-0.48, 0.40), (-0.48, -0.40), (0.48, -0.40))
+    footprint_padding_m: float = 0.0  # [m] costmap_2d footprint_padding (ROS defaults it to 0.01 when unset)
+    cost_scaling_factor: float = 10.0  # [1/m] inflation layer (Table 6.2)
+    inflation_radius_m: float = 2.0  # [m] inflation layer (Table 6.2)
+    obstacle_range_m: float = 2.5  # [m] marking range (costmap_2d default)
+    raytrace_range_m: float = 3.0  # [m] clearing range (costmap_2d default)
+
+    def __post_init__(self) -> None:
+        for name in ("width_m", "height_m", "resolution_m"):
+            _set(self, name, require_scalar(name, getattr(self, name), min_value=0.0, strict_min=True))
+        fp = self.footprint_m
+        if isinstance(fp, (str, bytes)) or not isinstance(fp, Sequence) or len(fp) < 3:
+            raise ParameterError("footprint_m", fp, "must be a list of at least 3 [x, y] points")
+        _set(self, "footprint_m", tuple(tuple(_as_floats("footprint_m", p, 2)) for p in fp))
+        _set(self, "footprint_padding_m", require_scalar("footprint_padding_m", self.footprint_padding_m))
+        _set(self, "cost_scaling_factor", require_scalar("cost_scaling_factor", self.cost_scaling_factor,
+                                                         min_value=0.0, strict_min=True))
+        for name in ("inflation_radius_m", "obstacle_range_m", "raytrace_range_m"):
+            _set(self, name, require_scalar(name, getattr(self, name), min_value=0.0))
+
+
+@dataclass(frozen=True)
+class ObstacleParams:
+    """Obstacle force (thesis 6.1, SPEC §5.4) and the choice of obstacle model."""
+
+    model: ObstacleModel = "thesis"  # thesis: costmap gradient (6.1); field: see issue 6
+    # [N per (cost unit / m)] F_obs = -k_obs ∇U with U the 0–100 published cost. Not in the thesis:
+    # calibrated so that the `frontal` pull stops with about 0.12 m clearance (see docs/calibration.md).
+    k_obs: float = 0.075
+    enabled: bool = True  # false: F_obs = 0 (used to show that the contact detector can fail)
+
+    def __post_init__(self) -> None:
+        _set(self, "model", require_choice("model", self.model, typing.get_args(ObstacleModel)))
+        _set(self, "k_obs", require_scalar("k_obs", self.k_obs, min_value=0.0))
+        _set(self, "enabled", require_bool("enabled", self.enabled))
+
+
+@dataclass(frozen=True)
+class IKParams:
+    """Task-priority IK (thesis 6.17–6.23, SPEC §5.5)."""
+
+    dls_damping: float = 0.05  # [-] damped-least-squares λ, applied smoothly near singularities
+    dls_threshold: float = 0.1  # [-] smallest singular value below which damping rises
+    ee_position_gain: float = 5.0  # [1/s] closed-loop correction of the EE pose toward the virtual one
+    limit_avoidance_gain: float = 1.0  # [1/s] null-space push away from joint position limits
+    limit_margin_rad: float = 0.2  # [rad] distance to a joint limit where avoidance starts
+
+    def __post_init__(self) -> None:
+        _set(self, "dls_damping", require_scalar("dls_damping", self.dls_damping, min_value=0.0))
+        _set(self, "dls_threshold", require_scalar("dls_threshold", self.dls_threshold, min_value=0.0))
+        _set(self, "ee_position_gain", require_scalar("ee_position_gain", self.ee_position_gain, min_value=0.0))
+        _set(self, "limit_avoidance_gain", require_scalar("limit_avoidance_gain", self.limit_avoidance_gain,
+                                                          min_value=0.0))
+        _set(self, "limit_margin_rad", require_scalar("limit_margin_rad", self.limit_margin_rad, min_value=0.0))
+
+
+@dataclass(frozen=True)
+class LimitsParams:
+    """Limits of the Ridgeback and the UR10 (SPEC §4) applied to every command."""
+
+    base_speed_mps: float = 1.1  # [m/s] Ridgeback linear
+    base_yaw_rate_radps: float = 2.0  # [rad/s]
+    base_accel_mps2: float = 2.5  # [m/s²]
+    base_yaw_accel_radps2: float = 1.0  # [rad/s²]
+    joint_speed_radps: Vec6 = (2.09, 2.09, 3.14, 3.14, 3.14, 3.14)  # [rad/s] UR10 (CB3)
+    joint_accel_radps2: Vec6 = (15.0, 15.0, 15.0, 25.0, 25.0, 25.0)  # [rad/s²] UR driver defaults
+    joint_lower_rad: Vec6 = (-2 * math.pi,) * 6  # type: ignore[assignment]  # [rad] UR10 range
+    joint_upper_rad: Vec6 = (2 * math.pi,) * 6  # type: ignore[assignment]  # [rad]
+    tool_speed_mps: float = 1.0  # [m/s] UR10 tool speed
+
+    def __post_init__(self) -> None:
+        for name in ("base_speed_mps", "base_yaw_rate_radps", "base_accel_mps2", "base_yaw_accel_radps2",
+                     "tool_speed_mps"):
+            _set(self, name, require_scalar(name, getattr(self, name), min_value=0.0, strict_min=True))
+        for name in ("joint_speed_radps", "joint_accel_radps2"):
+            _set(self, name, require_vector(name, getattr(self, name), 6, min_value=0.0, strict_min=True))
+        lo = require_vector("joint_lower_rad", self.joint_lower_rad, 6)
+        hi = require_vector("joint_upper_rad", self.joint_upper_rad, 6)
+        if any(a >= b for a, b in zip(lo, hi, strict=True)):
+            raise ParameterError("joint_lower_rad", self.joint_lower_rad, "every element must be < joint_upper_rad")
+        _set(self, "joint_lower_rad", lo)
+        _set(self, "joint_upper_rad", hi)
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Every parameter of one controller, grouped as in the YAML file."""
+
+    rate_hz: float = 100.0  # [Hz] nominal control rate (the thesis' FT rate)
+    robot: RobotParams = field(default_factory=RobotParams)
+    wrench: WrenchParams = field(default_factory=WrenchParams)
+    admittance: AdmittanceParams = field(default_factory=AdmittanceParams)
+    costmap: CostmapParams = field(default_factory=CostmapParams)
+    obstacle: ObstacleParams = field(default_factory=ObstacleParams)
+    ik: IKParams = field(default_factory=IKParams)
+    limits: LimitsParams = field(default_factory=LimitsParams)
+
+    def __post_init__(self) -> None:
+        _set(self, "rate_hz", require_scalar("rate_hz", self.rate_hz, min_value=1.0, max_value=2000.0))
+
+    @property
+    def dt_s(self) -> float:
+        """Nominal control period [s]."""
+        return 1.0 / self.rate_hz
+
+
+# --------------------------------------------------------------------------------------------------
+# dict / YAML form
+# --------------------------------------------------------------------------------------------------
+T = TypeVar("T")
+
+
+def from_dict(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "") -> T:
+    """Build the dataclass ``cls`` from a (nested) mapping, rejecting unknown keys.
+
+    Raises:
+        ParameterError: naming the dotted key, the value and what is allowed.
+    """
+    data = {} if data is None else data
+    if not isinstance(data, Mapping):
+        raise ParameterError(prefix or cls.__name__, data, "must be a mapping of keys to values")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    kwargs: dict[str, Any] = {}
+    for key, value in data.items():
+        dotted = f"{prefix}.{key}" if prefix else str(key)
+        if key not in fields:
+            raise ParameterError(dotted, value, f"unknown key; allowed keys: {', '.join(fields)}")
+        hint = hints[key]
+        if dataclasses.is_dataclass(hint):
+            kwargs[key] = from_dict(hint, value, dotted)  # type: ignore[arg-type]
+        else:
+            kwargs[key] = value
+    try:
+        return cls(**kwargs)
+    except ParameterError as exc:
+        raise (exc.with_prefix(prefix) if prefix else exc) from None
+
+
+def to_dict(obj: object) -> dict[str, Any]:
+    """The nested plain-Python form of a parameter dataclass (tuples become lists)."""
+
+    def plain(v: object) -> object:
+        if dataclasses.is_dataclass(v) and not isinstance(v, type):
+            return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        if isinstance(v, tuple):
+            return [plain(x) for x in v]
+        return v
+
+    out = plain(obj)
+    assert isinstance(out, dict)
+    return out
+
+
+def load_params(path: str | os.PathLike[str]) -> ControllerParams:
+    """Read a :class:`ControllerParams` from a YAML file (missing keys keep the thesis defaults)."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ParameterError("params file", str(p), f"must be a readable file ({exc.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ParameterError("params file", str(p), f"must be valid YAML ({str(exc).splitlines()[0]})") from None
+    return from_dict(ControllerParams, data)
+
+
+def save_params(params: ControllerParams, path: str | os.PathLike[str]) -> None:
+    """Write ``params`` as YAML, atomically (temporary file, then rename)."""
+    write_text_atomic(Path(path), yaml.safe_dump(to_dict(params), sort_keys=False))
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
