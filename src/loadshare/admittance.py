@@ -1,0 +1,375 @@
+"""Two-mass admittance: F_ext and F_obs to the desired base twist and relative EE twist.
+
+Implements (6.3)–(6.5) in the relative formulation of epfl-lasa/ridgeback_ur5_controller
+(SPEC §5.2). Per axis ``i`` of the control frame (origin ``grasp``, axes ``base_link``; x, y, z,
+rx, ry, rz) the state is ``e`` = X_error (6.5) (grasp position error [m] / rotation vector [rad]
+relative to X_eq, base axes), ``v`` = the grasp twist relative to the base (6.4) and ``w`` = the
+base twist (6.3)::
+
+    M_base ẇ = −D_base w + D v + K e + F_obs   (6.3; rows x, y, rz only; on z, rx, ry  w ≡ 0)
+    M_ee   v̇ = −(D + D_ee) v − K e + F_ext     (6.4)
+    ė = v                                        (6.5 differentiated)
+
+Choices, and why:
+
+* **Coupling damper sign.** The thesis prints ``−D Ẋ_ee`` in (6.3). A damper between the two
+  masses acts with equal and opposite forces: ``−D v`` on the EE (as in (6.4)) and ``+D v`` on the
+  base, which is also what the epfl-lasa code does (``+D ẋ_arm`` in its platform equation). We use
+  ``+D v``; with the thesis default D = 0 (6.11) the two readings coincide.
+* **One-way coupling.** ``w`` appears in neither the ``e`` nor the ``v`` equation: the base
+  follows the spring, and the arm realises ``v`` on top of the base motion (the IK's secondary
+  target is the base twist carried to the grasp plus ``v``, SPEC §5.5). F_obs therefore moves the
+  base, and the grasp with it, without changing the relative state; the human feels the obstacle
+  because the base (and so the object) slows while the spring holds ``K e = F_ext``. With the
+  thesis gains ``w`` is ``(K e + D v + F_obs) / D_base`` lagged by ``M_base/D_base`` (5 ms on x),
+  so the base follows the spring closely, including its overshoot after a pulse.
+* **Rotation rows** are linear per axis: ``ė = v`` treats the rotation-vector error as a
+  small-angle coordinate (exact for rotation about a fixed axis). Passing ``x_error_measured``
+  (the measured arm pose, :func:`x_error_from_poses`) to :meth:`TwoMassAdmittance.step` replaces
+  the internal ``e`` by the measured one before propagating, which closes the loop on the real arm
+  (as epfl-lasa does): if the arm lags or is limited, the spring acts on where the grasp really
+  is. The velocities stay virtual.
+* **Exact zero-order-hold discretisation.** Per axis ``s' = A s + B u`` with ``s = (e, v, w)``
+  (``(e, v)`` on z, rx, ry) and ``u = (F_ext, F_obs)`` held over the step; ``Φ = exp(A dt)`` and
+  ``Γ = ∫₀^dt exp(A τ) dτ B`` come from one matrix exponential of the augmented matrix
+  ``[[A, B], [0, 0]] dt``. For piecewise-constant input this is exact at any dt. Explicit Euler
+  is not usable here: the thesis base is very light, ``M_base/D_base = 0.1/20 = 5 ms`` along x,
+  a mode ``λ = −200 s⁻¹``; Euler's amplification ``1 + λ dt`` is −1 at 100 Hz (stability needs
+  ``dt < 2 M_base/D_base = 10 ms``), so the base velocity rings at the Nyquist frequency without
+  decaying (semi-implicit Euler is the same on this first-order mode). ZOH's factor is
+  ``exp(−2) ≈ 0.14`` per step.
+* **Measured dt** is clamped to ``[dt_min_s, dt_max_s]`` (``dt <= 0`` to ``dt_min_s``, an overrun
+  to ``dt_max_s``) and the clamp is reported. It is then quantised to 1 µs and (Φ, Γ) are cached
+  per quantised dt in a small LRU. One expm of the 24 × 24 augmented matrix (all six axes at once;
+  its cross-axis blocks are forced to exact zeros) costs about 40 µs, a cached step about 10 µs.
+  A measured dt jitters (ROS timing), so a plain per-µs cache would miss on most steps; a miss is
+  therefore composed from two exactly discretised pieces, ``dt = n·100 µs + m·1 µs``, using the
+  ZOH semigroup property ``Φ(a+b) = Φ(a) Φ(b)``, ``Γ(a+b) = Φ(a) Γ(b) + Γ(a)`` (exact for an input
+  held over the whole step). Each piece is an expm computed once, so after a short warm-up
+  (≈ 100 fine pieces and the few coarse ones around the nominal period) no step computes an
+  expm. The value for a given quantised dt does not depend on the cache history.
+* **Stability.** Φ of a damped axis has spectral radius < 1. With ``K = 0`` the error ``e`` is a
+  pure integrator of a damped ``v`` (eigenvalue exactly 1, semisimple: the EE drifts a finite
+  amount and stops), likewise ``w`` on a base axis with ``D_base = 0``;
+  :meth:`TwoMassAdmittance.is_stable` counts these structural integrators as marginally stable.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from loadshare.errors import InputError
+from loadshare.params import AdmittanceParams, RobotParams
+from loadshare.rotations import matrix_from_quat, rotvec_from_matrix, yaw_matrix
+
+FloatArray = NDArray[np.float64]
+
+BASE_AXES = (0, 1, 5)  # control-frame axes (x, y, rz) that drive the base
+_N_STATE = 15  # e (6), v (6), w on x, y, rz (3)
+_N_INPUT = 9  # F_ext (6), F_obs on x, y, rz (3)
+# axis each state / input belongs to; used to force exact zeros between axes
+_STATE_AXIS = (*range(6), *range(6), *BASE_AXES)
+_INPUT_AXIS = (*range(6), *BASE_AXES)
+_COARSE_US = 100  # a quantised dt is composed from a multiple of this [µs] and a remainder
+
+
+@dataclass
+class AdmittanceState:
+    """The admittance state (copies; editing them does not change the controller).
+
+    Attributes:
+        x_error: (6,) [m, rad] e = X_error (6.5), base axes.
+        twist_ee_rel: (6,) [m/s, rad/s] v, grasp twist relative to the base, base axes.
+        twist_base: (6,) [m/s, rad/s] w, base twist in base axes; z, rx, ry are always 0.
+    """
+
+    x_error: FloatArray
+    twist_ee_rel: FloatArray
+    twist_base: FloatArray
+
+
+@dataclass
+class AdmittanceResult:
+    """Output of one :meth:`TwoMassAdmittance.step`.
+
+    Attributes:
+        twist_base_des: (3,) [m/s, m/s, rad/s] desired base twist (vx, vy, wz) in ``base_link``.
+        twist_ee_rel_des: (6,) [m/s, rad/s] desired grasp twist relative to the base, base axes.
+        x_error: (6,) [m, rad] e at the end of the step.
+        dt_s: [s] the step actually integrated (clamped, quantised to 1 µs).
+        dt_clamped: the measured dt was outside ``[dt_min_s, dt_max_s]``.
+        expm_computed: a matrix exponential was computed in this step (a cold cache piece).
+    """
+
+    twist_base_des: FloatArray
+    twist_ee_rel_des: FloatArray
+    x_error: FloatArray
+    dt_s: float
+    dt_clamped: bool
+    expm_computed: bool
+
+
+def _vec(name: str, value: ArrayLike, length: int) -> FloatArray:
+    try:
+        out = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} = {value!r}: must contain numbers only") from None
+    if out.shape != (length,) or not np.all(np.isfinite(out)):
+        raise InputError(f"{name} = {value!r}: must be {length} finite numbers")
+    return out
+
+
+class TwoMassAdmittance:
+    """Two-mass admittance (6.3)–(6.5), exactly discretised; see the module docstring.
+
+    Args:
+        params: masses, dampings, stiffness (6.7)–(6.12) and the dt clamp.
+        cache_size: number of composed discretisations (one per distinct quantised dt) kept in
+            the LRU, >= 1.
+    """
+
+    def __init__(self, params: AdmittanceParams, cache_size: int = 64) -> None:
+        if cache_size < 1:
+            raise InputError(f"cache_size = {cache_size!r}: must be >= 1")
+        self._params = params
+        self._cache_size = int(cache_size)
+        self._cache: OrderedDict[int, tuple[FloatArray, FloatArray]] = OrderedDict()
+        # exactly discretised pieces by length [µs]: multiples of _COARSE_US, and 1.._COARSE_US-1
+        self._pieces: dict[int, tuple[FloatArray, FloatArray]] = {}
+        self._A, self._B = self._continuous_system()
+        self._discretisations = 0
+        self._s = np.zeros(_N_STATE)
+
+    @property
+    def params(self) -> AdmittanceParams:
+        """The parameters this admittance was built with."""
+        return self._params
+
+    @property
+    def state(self) -> AdmittanceState:
+        """A copy of the current state."""
+        w = np.zeros(6)
+        w[list(BASE_AXES)] = self._s[12:]
+        return AdmittanceState(self._s[:6].copy(), self._s[6:12].copy(), w)
+
+    @property
+    def discretisation_count(self) -> int:
+        """How many matrix exponentials :meth:`step` computed so far (cold pieces)."""
+        return self._discretisations
+
+    def reset(self, x_error: ArrayLike | None = None) -> None:
+        """Put the system at rest (v = w = 0) with error ``x_error`` (default zero).
+
+        Args:
+            x_error: (6,) [m, rad] initial e, e.g. from :func:`x_error_from_poses`.
+        """
+        self._s = np.zeros(_N_STATE)
+        if x_error is not None:
+            self._s[:6] = _vec("x_error", x_error, 6)
+
+    def step(
+        self,
+        wrench_ext: ArrayLike,
+        wrench_obs: ArrayLike,
+        dt_s: float,
+        x_error_measured: ArrayLike | None = None,
+    ) -> AdmittanceResult:
+        """Propagate the state over one control period with the inputs held (exact ZOH).
+
+        Args:
+            wrench_ext: (6,) [N, N·m] F_ext in the control frame (the human, from the wrench
+                pipeline).
+            wrench_obs: (3,) [N, N, N·m] F_obs on the base (fx, fy, tau_z), base axes.
+            dt_s: [s] measured time since the previous step; clamped to ``[dt_min_s, dt_max_s]``.
+            x_error_measured: (6,) [m, rad] measured e; when given it replaces the internal e before
+                propagating (closes the loop on the measured arm pose).
+
+        Returns:
+            The :class:`AdmittanceResult` (state at the end of the step).
+
+        Raises:
+            InputError: on wrongly shaped or non-finite inputs, or a NaN ``dt_s``.
+        """
+        f_ext = _vec("wrench_ext", wrench_ext, 6)
+        f_obs = _vec("wrench_obs", wrench_obs, 3)
+        dt_raw = float(dt_s)
+        if math.isnan(dt_raw):
+            raise InputError(
+                f"dt_s = {dt_s!r}: must be a number (it is clamped to "
+                f"[{self._params.dt_min_s}, {self._params.dt_max_s}])"
+            )
+        p = self._params
+        clamped = dt_raw < p.dt_min_s or dt_raw > p.dt_max_s
+        key = max(1, round(min(max(dt_raw, p.dt_min_s), p.dt_max_s) * 1e6))
+        phi, gamma, computed = self._lookup(key)
+        if x_error_measured is not None:
+            self._s[:6] = _vec("x_error_measured", x_error_measured, 6)
+        u = np.concatenate([f_ext, f_obs])
+        self._s = phi @ self._s + gamma @ u
+        return AdmittanceResult(
+            twist_base_des=self._s[12:].copy(),
+            twist_ee_rel_des=self._s[6:12].copy(),
+            x_error=self._s[:6].copy(),
+            dt_s=key * 1e-6,
+            dt_clamped=clamped,
+            expm_computed=computed,
+        )
+
+    def discrete_system(self, dt_s: float) -> list[tuple[FloatArray, FloatArray]]:
+        """Per-axis exact ZOH discretisation at ``dt_s`` (not clamped, not quantised), for analysis.
+
+        Args:
+            dt_s: [s] step, > 0.
+
+        Returns:
+            Six ``(Φ, Γ)`` pairs for axes x, y, z, rx, ry, rz. On x, y, rz the state is (e, v, w)
+            and the input (F_ext, F_obs): Φ is 3×3, Γ 3×2; on z, rx, ry the state is (e, v) and
+            the input F_ext: Φ is 2×2, Γ 2×1.
+        """
+        if not (math.isfinite(dt_s) and dt_s > 0.0):
+            raise InputError(f"dt_s = {dt_s!r}: must be a finite number > 0")
+        phi, gamma = self._discretise(dt_s)
+        out = []
+        for i in range(6):
+            rows = [k for k, axis in enumerate(_STATE_AXIS) if axis == i]
+            cols = [k for k, axis in enumerate(_INPUT_AXIS) if axis == i]
+            out.append((phi[np.ix_(rows, rows)].copy(), gamma[np.ix_(rows, cols)].copy()))
+        return out
+
+    def is_stable(self, dt_s: float) -> bool:
+        """Whether every axis' Φ at ``dt_s`` has spectral radius < 1, integrators excepted.
+
+        An axis with ``K = 0`` (and a base axis with ``D_base = 0``) has an exact eigenvalue 1
+        from a pure integrator of a damped velocity; such an eigenvalue counts as marginally
+        stable.
+
+        Args:
+            dt_s: [s] step, > 0.
+
+        Returns:
+            True when stable or marginally stable in that sense.
+        """
+        p = self._params
+        for i, (phi, _) in enumerate(self.discrete_system(dt_s)):
+            eig = list(np.linalg.eigvals(phi))
+            integrators = int(p.stiffness[i] == 0.0)
+            if i in BASE_AXES:
+                integrators += int(p.damping_base[i] == 0.0)
+            for _ in range(integrators):
+                k = int(np.argmin([abs(lam - 1.0) for lam in eig]))
+                if abs(eig[k] - 1.0) > 1e-9:
+                    return False
+                eig.pop(k)
+            if eig and max(abs(lam) for lam in eig) >= 1.0:
+                return False
+        return True
+
+    # ----------------------------------------------------------------------------------------------
+    def _continuous_system(self) -> tuple[FloatArray, FloatArray]:
+        p = self._params
+        A = np.zeros((_N_STATE, _N_STATE))
+        B = np.zeros((_N_STATE, _N_INPUT))
+        for i in range(6):
+            m = p.mass_ee[i]
+            A[i, 6 + i] = 1.0
+            A[6 + i, i] = -p.stiffness[i] / m
+            A[6 + i, 6 + i] = -(p.damping_coupling[i] + p.damping_ee[i]) / m
+            B[6 + i, i] = 1.0 / m
+        for j, i in enumerate(BASE_AXES):
+            m = p.mass_base[i]
+            A[12 + j, i] = p.stiffness[i] / m
+            A[12 + j, 6 + i] = p.damping_coupling[i] / m
+            A[12 + j, 12 + j] = -p.damping_base[i] / m
+            B[12 + j, 6 + j] = 1.0 / m
+        return A, B
+
+    def _discretise(self, dt_s: float) -> tuple[FloatArray, FloatArray]:
+        n = _N_STATE + _N_INPUT
+        aug = np.zeros((n, n))
+        aug[:_N_STATE, :_N_STATE] = self._A * dt_s
+        aug[:_N_STATE, _N_STATE:] = self._B * dt_s
+        E = scipy.linalg.expm(aug)
+        state_axis, input_axis = np.array(_STATE_AXIS), np.array(_INPUT_AXIS)
+        phi = np.where(state_axis[:, None] == state_axis, E[:_N_STATE, :_N_STATE], 0.0)
+        gamma = np.where(state_axis[:, None] == input_axis, E[:_N_STATE, _N_STATE:], 0.0)
+        return phi, gamma
+
+    def _lookup(self, key_us: int) -> tuple[FloatArray, FloatArray, bool]:
+        entry = self._cache.get(key_us)
+        if entry is not None:
+            self._cache.move_to_end(key_us)
+            return entry[0], entry[1], False
+        before = self._discretisations
+        coarse_us, fine_us = divmod(key_us, _COARSE_US)
+        phi_c, gamma_c = self._piece(coarse_us * _COARSE_US)
+        phi_f, gamma_f = self._piece(fine_us)
+        phi = phi_c @ phi_f
+        gamma = phi_c @ gamma_f + gamma_c
+        self._cache[key_us] = (phi, gamma)
+        if len(self._cache) > self._cache_size:
+            self._cache.popitem(last=False)
+        return phi, gamma, self._discretisations > before
+
+    def _piece(self, length_us: int) -> tuple[FloatArray, FloatArray]:
+        if length_us == 0:
+            return np.eye(_N_STATE), np.zeros((_N_STATE, _N_INPUT))
+        entry = self._pieces.get(length_us)
+        if entry is None:
+            entry = self._discretise(length_us * 1e-6)
+            self._discretisations += 1
+            self._pieces[length_us] = entry
+        return entry
+
+
+def x_error_from_poses(
+    T_base_grasp: ArrayLike, p_eq_base: ArrayLike, R_eq_base: ArrayLike
+) -> FloatArray:
+    """X_error (6.5) from the measured grasp pose: position error and shortest-path rotation vector.
+
+    The rotation part is ``log(R R_eqᵀ)``, expressed in base axes like the twists of the control
+    frame (SPEC §5.2 writes ``log(R_eq⁻¹ R)``, the same rotation expressed in the X_eq frame:
+    ``log(R R_eqᵀ) = R_eq log(R_eqᵀ R)``; epfl-lasa computes ``q q_eq⁻¹``, i.e. ``R R_eqᵀ``).
+    Its angle is at most π.
+
+    Args:
+        T_base_grasp: (4, 4) pose of ``grasp`` in ``base_link``.
+        p_eq_base: (3,) [m] equilibrium grasp position in ``base_link``.
+        R_eq_base: (3, 3) equilibrium grasp orientation in ``base_link``.
+
+    Returns:
+        (6,) [m, rad] (position error, rotation vector), base axes.
+    """
+    T = np.asarray(T_base_grasp, dtype=np.float64)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise InputError(f"T_base_grasp = {T_base_grasp!r}: must be a finite 4×4 matrix")
+    p_eq = _vec("p_eq_base", p_eq_base, 3)
+    R_eq = np.asarray(R_eq_base, dtype=np.float64)
+    if R_eq.shape != (3, 3):
+        raise InputError(f"R_eq_base: shape {R_eq.shape} is not the required (3, 3)")
+    return np.concatenate([T[:3, 3] - p_eq, rotvec_from_matrix(T[:3, :3] @ R_eq.T)])
+
+
+def equilibrium_pose_base(
+    params: AdmittanceParams, robot: RobotParams
+) -> tuple[FloatArray, FloatArray]:
+    """X_eq (6.6) in ``base_link``: the ``arm_base_link`` position carried through the mount.
+
+    With the defaults, (−1, 0, 0.5) in ``arm_base_link`` (mounted at (0, 0, 0.30), yaw π) is
+    (1, 0, 0.8) in ``base_link``: 1 m ahead of the arm base, 0.5 m above it.
+
+    Args:
+        params: admittance parameters (``eq_position_arm_base_m``, ``eq_quat_base_xyzw``).
+        robot: robot parameters (``arm_mount_xyz_m``, ``arm_mount_yaw_rad``).
+
+    Returns:
+        ``(p_eq_base (3,) [m], R_eq_base (3, 3))``.
+    """
+    R_mount = yaw_matrix(robot.arm_mount_yaw_rad)
+    p_eq = np.asarray(robot.arm_mount_xyz_m) + R_mount @ np.asarray(params.eq_position_arm_base_m)
+    return p_eq, matrix_from_quat(params.eq_quat_base_xyzw)

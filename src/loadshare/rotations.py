@@ -1,0 +1,198 @@
+"""Small exact SO(3) helpers: rotation vector, quaternion (x, y, z, w), matrix, yaw.
+
+Conventions: a rotation matrix ``R_a_b`` maps vectors from frame ``b`` to frame ``a``; a rotation
+vector ``r = θ·u`` is the axis ``u`` scaled by the angle ``θ`` [rad]; quaternions are ordered
+(x, y, z, w) as in ROS messages. Everything goes through the unit quaternion, which keeps both
+directions accurate to rounding near θ = 0 (no 0/0) and near θ = π (no arccos of ≈ −1).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from loadshare.errors import InputError
+
+FloatArray = NDArray[np.float64]
+
+
+def _vector(name: str, value: ArrayLike, length: int) -> FloatArray:
+    try:
+        out = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} = {value!r}: must contain numbers only") from None
+    if out.shape != (length,) or not np.all(np.isfinite(out)):
+        raise InputError(f"{name} = {value!r}: must be {length} finite numbers")
+    return out
+
+
+def _matrix3(name: str, value: ArrayLike) -> FloatArray:
+    try:
+        out = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} = {value!r}: must contain numbers only") from None
+    if out.shape != (3, 3) or not np.all(np.isfinite(out)):
+        raise InputError(f"{name} = {value!r}: must be a finite 3×3 matrix")
+    return out
+
+
+def _unit_quat(quat_xyzw: ArrayLike) -> list[float]:
+    q = _vector("quat_xyzw", quat_xyzw, 4).tolist()
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if n < 1e-12:
+        raise InputError(f"quat_xyzw = {quat_xyzw!r}: must have a non-zero norm")
+    return [v / n for v in q]
+
+
+def skew(v: ArrayLike) -> FloatArray:
+    """The cross-product matrix ``[v]×`` with ``skew(v) @ w == v × w``.
+
+    Args:
+        v: (3,) vector.
+
+    Returns:
+        (3, 3) skew-symmetric matrix.
+    """
+    x, y, z = _vector("v", v, 3)
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def matrix_from_quat(quat_xyzw: ArrayLike) -> FloatArray:
+    """Rotation matrix of a quaternion (x, y, z, w); the quaternion is normalised first.
+
+    Args:
+        quat_xyzw: (4,) quaternion, any non-zero norm.
+
+    Returns:
+        (3, 3) rotation matrix.
+
+    Raises:
+        InputError: if the quaternion is not 4 finite numbers or has (near) zero norm.
+    """
+    x, y, z, w = _unit_quat(quat_xyzw)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def quat_from_matrix(R: ArrayLike) -> FloatArray:
+    """Unit quaternion (x, y, z, w) of a rotation matrix, with ``w >= 0`` (the shortest path).
+
+    Uses Shepperd's method (largest of trace and diagonal) for accuracy at every angle.
+
+    Args:
+        R: (3, 3) rotation matrix.
+
+    Returns:
+        (4,) unit quaternion (x, y, z, w), ``w >= 0``.
+    """
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = _matrix3("R", R).tolist()
+    tr = m00 + m11 + m22
+    if tr >= max(m00, m11, m22):
+        s = 2.0 * math.sqrt(max(1.0 + tr, 0.0))
+        q = [(m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, s / 4]
+    elif m00 >= m11 and m00 >= m22:
+        s = 2.0 * math.sqrt(max(1.0 + m00 - m11 - m22, 0.0))
+        q = [s / 4, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s]
+    elif m11 >= m22:
+        s = 2.0 * math.sqrt(max(1.0 - m00 + m11 - m22, 0.0))
+        q = [(m01 + m10) / s, s / 4, (m12 + m21) / s, (m02 - m20) / s]
+    else:
+        s = 2.0 * math.sqrt(max(1.0 - m00 - m11 + m22, 0.0))
+        q = [(m02 + m20) / s, (m12 + m21) / s, s / 4, (m10 - m01) / s]
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    out = np.array(q) / n
+    return -out if out[3] < 0.0 else out
+
+
+def quat_from_rotvec(rotvec: ArrayLike) -> FloatArray:
+    """Unit quaternion (x, y, z, w) of a rotation vector (the exponential map).
+
+    Args:
+        rotvec: (3,) rotation vector [rad].
+
+    Returns:
+        (4,) unit quaternion (x, y, z, w).
+    """
+    x, y, z = _vector("rotvec", rotvec, 3).tolist()
+    theta = math.sqrt(x * x + y * y + z * z)
+    # sin(θ/2)/θ; its Taylor series below 1e-4 rad is exact to rounding (next term θ⁴/3840)
+    k = math.sin(0.5 * theta) / theta if theta > 1e-4 else 0.5 - theta * theta / 48.0
+    return np.array([k * x, k * y, k * z, math.cos(0.5 * theta)])
+
+
+def rotvec_from_quat(quat_xyzw: ArrayLike) -> FloatArray:
+    """Rotation vector of a quaternion (x, y, z, w), shortest path: angle in [0, π].
+
+    Args:
+        quat_xyzw: (4,) quaternion, any non-zero norm.
+
+    Returns:
+        (3,) rotation vector [rad] with norm <= π.
+    """
+    x, y, z, w = _unit_quat(quat_xyzw)
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    s = math.sqrt(x * x + y * y + z * z)
+    if s < 1e-300:
+        return np.zeros(3)
+    k = 2.0 * math.atan2(s, w) / s
+    return np.array([k * x, k * y, k * z])
+
+
+def matrix_from_rotvec(rotvec: ArrayLike) -> FloatArray:
+    """Rotation matrix of a rotation vector (exp of so(3)).
+
+    Args:
+        rotvec: (3,) rotation vector [rad].
+
+    Returns:
+        (3, 3) rotation matrix.
+    """
+    return matrix_from_quat(quat_from_rotvec(rotvec))
+
+
+def rotvec_from_matrix(R: ArrayLike) -> FloatArray:
+    """Rotation vector of a rotation matrix (log of SO(3)), shortest path: angle in [0, π].
+
+    At exactly π both ``±θu`` are valid; the one returned is fixed by Shepperd's branch.
+
+    Args:
+        R: (3, 3) rotation matrix.
+
+    Returns:
+        (3,) rotation vector [rad] with norm <= π.
+    """
+    return rotvec_from_quat(quat_from_matrix(R))
+
+
+def yaw_matrix(yaw_rad: float) -> FloatArray:
+    """Rotation about z by ``yaw_rad`` (REP 103: positive turns x toward y, to the left).
+
+    Args:
+        yaw_rad: angle [rad].
+
+    Returns:
+        (3, 3) rotation matrix.
+    """
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def yaw_from_matrix(R: ArrayLike) -> float:
+    """Yaw [rad] in [−π, π] of a rotation matrix (the z angle of its z-y-x Euler decomposition).
+
+    Args:
+        R: (3, 3) rotation matrix.
+
+    Returns:
+        yaw [rad].
+    """
+    m = _matrix3("R", R)
+    return math.atan2(float(m[1, 0]), float(m[0, 0]))
