@@ -1,0 +1,82 @@
+"""Signed distance between a rotated rectangle (the base footprint) and obstacle points, with gradients.
+
+Shared by the safety filter and the footprint-aware obstacle field. Everything is float64 and
+vectorised over points. The rectangle has half-extents ``(hx, hy)`` in its own frame and pose
+``(x, y, yaw)`` in odom; a point's signed distance is positive outside, negative inside.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from loadshare.io_types import FloatArray
+
+
+@dataclass(frozen=True)
+class RectangleDistance:
+    """Signed distances of points to a rectangle and their derivatives.
+
+    Attributes:
+        distance_m: (N,) signed distance [m] (negative inside).
+        grad_pose: (N, 3) ∂distance/∂(x, y, yaw) of the rectangle's pose [m/m, m/m, m/rad].
+        local_xy: (N, 2) the points in the rectangle's frame [m].
+        normal_local: (N, 2) unit direction from the rectangle toward each point, rectangle axes.
+    """
+
+    distance_m: FloatArray
+    grad_pose: FloatArray
+    local_xy: FloatArray
+    normal_local: FloatArray
+
+
+def rectangle_signed_distance(pose_odom: ArrayLike, half_extents_m: tuple[float, float],
+                              points_odom: ArrayLike, offset_xy_m: tuple[float, float] = (0.0, 0.0)
+                              ) -> RectangleDistance:
+    """Signed distance from a rotated rectangle to each point, and its gradient w.r.t. the pose.
+
+    Args:
+        pose_odom: (3,) pose (x, y, yaw) of the frame carrying the rectangle [m, m, rad].
+        half_extents_m: (hx, hy) half side lengths [m].
+        points_odom: (N, 2) points in odom [m].
+        offset_xy_m: centre of the rectangle in the carrying frame [m] (e.g. the board ahead of the base).
+
+    Returns:
+        Distances, the analytic gradient (exact almost everywhere; at the medial axis inside the
+        rectangle one of the equal faces is taken) and the local geometry.
+    """
+    pose = np.asarray(pose_odom, dtype=np.float64)
+    pts = np.asarray(points_odom, dtype=np.float64).reshape(-1, 2)
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    R = np.array([[c, -s], [s, c]])
+    rel = pts - pose[:2]
+    local = rel @ R - np.asarray(offset_xy_m)  # Rᵀ (p − c) − offset
+    h = np.asarray(half_extents_m, dtype=np.float64)
+    q = np.abs(local) - h
+    outside = np.maximum(q, 0.0)
+    out_norm = np.hypot(outside[:, 0], outside[:, 1])
+    inside_part = np.minimum(np.max(q, axis=1), 0.0)
+    dist = out_norm + inside_part
+    sign = np.where(local >= 0.0, 1.0, -1.0)
+    g_local = np.zeros_like(local)
+    is_out = out_norm > 0.0
+    g_local[is_out] = outside[is_out] / out_norm[is_out, None] * sign[is_out]
+    inside_idx = np.flatnonzero(~is_out)
+    if inside_idx.size:
+        axis = np.argmax(q[inside_idx], axis=1)
+        g_local[inside_idx, axis] = sign[inside_idx, axis]
+    # local = Rᵀ(p − c) − o:  ∂local/∂c = −Rᵀ,  ∂local/∂yaw = (l_y + o_y, −(l_x + o_x)).
+    lx = local[:, 0] + offset_xy_m[0]
+    ly = local[:, 1] + offset_xy_m[1]
+    grad_xy = -(g_local @ R.T)
+    grad_yaw = g_local[:, 0] * ly - g_local[:, 1] * lx
+    return RectangleDistance(distance_m=dist, grad_pose=np.column_stack([grad_xy, grad_yaw]),
+                             local_xy=local, normal_local=g_local)
+
+
+def footprint_half_extents(footprint_m: tuple[tuple[float, float], ...]) -> tuple[float, float]:
+    """Half-extents of the axis-aligned bounding rectangle of a footprint polygon centred on the base [m]."""
+    pts = np.asarray(footprint_m, dtype=np.float64)
+    return float(np.max(np.abs(pts[:, 0]))), float(np.max(np.abs(pts[:, 1])))
