@@ -37,8 +37,10 @@ def test_pose_gradient_matches_finite_differences(offset) -> None:
     for k in range(3):
         dp = np.zeros(3)
         dp[k] = eps
-        fd = (rectangle_signed_distance(pose + dp, H, pts, offset).distance_m
-              - rectangle_signed_distance(pose - dp, H, pts, offset).distance_m) / (2 * eps)
+        fd = (
+            rectangle_signed_distance(pose + dp, H, pts, offset).distance_m
+            - rectangle_signed_distance(pose - dp, H, pts, offset).distance_m
+        ) / (2 * eps)
         # Exclude the few points within eps of a kink (medial axis inside, corners outside).
         local = res.local_xy
         q = np.abs(local) - np.asarray(H)

@@ -40,16 +40,26 @@ def test_defaults_are_the_thesis_values() -> None:
     [
         ({"admittance": {"mass_ee": [1, 1, 1, 1, 0, 1]}}, "admittance.mass_ee", "> 0"),
         ({"admittance": {"stiffness": [1, 2, 3]}}, "admittance.stiffness", "exactly 6"),
-        ({"admittance": {"damping_ee": [8, 8, 8, 20, 20, float("nan")]}}, "admittance.damping_ee", "finite"),
+        (
+            {"admittance": {"damping_ee": [8, 8, 8, 20, 20, float("nan")]}},
+            "admittance.damping_ee",
+            "finite",
+        ),
         ({"admittance": {"mass_e": [1]}}, "admittance.mass_e", "unknown key"),
         ({"obstacle": {"model": "potential"}}, "obstacle.model", "'thesis', 'field'"),
         ({"costmap": {"resolution_m": -0.03}}, "costmap.resolution_m", "must be"),
         ({"rate_hz": 0.0}, "rate_hz", "must be"),
-        ({"limits": {"joint_lower_rad": [7, 0, 0, 0, 0, 0]}}, "limits.joint_lower_rad", "< joint_upper_rad"),
+        (
+            {"limits": {"joint_lower_rad": [7, 0, 0, 0, 0, 0]}},
+            "limits.joint_lower_rad",
+            "< joint_upper_rad",
+        ),
         ({"nonsense": 1}, "nonsense", "allowed keys"),
     ],
 )
-def test_invalid_params_are_rejected_with_the_field_name(data: dict, field: str, fragment: str) -> None:
+def test_invalid_params_are_rejected_with_the_field_name(
+    data: dict, field: str, fragment: str
+) -> None:
     with pytest.raises(ParameterError) as info:
         from_dict(ControllerParams, data)
     assert info.value.field == field
@@ -74,8 +84,10 @@ def test_quaternion_is_normalised_and_non_unit_rejected() -> None:
 
 
 def test_yaml_round_trip_preserves_every_value(tmp_path: Path) -> None:
-    params = from_dict(ControllerParams, {"admittance": {"stiffness": [1, 2, 3, 4, 5, 6]},
-                                          "obstacle": {"k_obs": 0.5}})
+    params = from_dict(
+        ControllerParams,
+        {"admittance": {"stiffness": [1, 2, 3, 4, 5, 6]}, "obstacle": {"k_obs": 0.5}},
+    )
     path = tmp_path / "p.yaml"
     save_params(params, path)
     assert load_params(path) == params

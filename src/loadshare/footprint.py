@@ -32,9 +32,12 @@ class RectangleDistance:
     normal_local: FloatArray
 
 
-def rectangle_signed_distance(pose_odom: ArrayLike, half_extents_m: tuple[float, float],
-                              points_odom: ArrayLike, offset_xy_m: tuple[float, float] = (0.0, 0.0)
-                              ) -> RectangleDistance:
+def rectangle_signed_distance(
+    pose_odom: ArrayLike,
+    half_extents_m: tuple[float, float],
+    points_odom: ArrayLike,
+    offset_xy_m: tuple[float, float] = (0.0, 0.0),
+) -> RectangleDistance:
     """Signed distance from a rotated rectangle to each point, and its gradient w.r.t. the pose.
 
     Args:
@@ -72,8 +75,12 @@ def rectangle_signed_distance(pose_odom: ArrayLike, half_extents_m: tuple[float,
     ly = local[:, 1] + offset_xy_m[1]
     grad_xy = -(g_local @ R.T)
     grad_yaw = g_local[:, 0] * ly - g_local[:, 1] * lx
-    return RectangleDistance(distance_m=dist, grad_pose=np.column_stack([grad_xy, grad_yaw]),
-                             local_xy=local, normal_local=g_local)
+    return RectangleDistance(
+        distance_m=dist,
+        grad_pose=np.column_stack([grad_xy, grad_yaw]),
+        local_xy=local,
+        normal_local=g_local,
+    )
 
 
 def footprint_half_extents(footprint_m: tuple[tuple[float, float], ...]) -> tuple[float, float]:

@@ -123,8 +123,12 @@ class Status:
     @property
     def is_fault(self) -> bool:
         """True when the controller commands a stop because of a fault or because it is disabled."""
-        return self.code in (StatusCode.STALE_INPUT, StatusCode.INVALID_INPUT, StatusCode.FT_SATURATED,
-                             StatusCode.DISABLED)
+        return self.code in (
+            StatusCode.STALE_INPUT,
+            StatusCode.INVALID_INPUT,
+            StatusCode.FT_SATURATED,
+            StatusCode.DISABLED,
+        )
 
     def __str__(self) -> str:
         name = self.code.value

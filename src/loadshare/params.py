@@ -87,7 +87,11 @@ def require_scalar(
         raise ParameterError(name, value, "must be finite (no NaN or Inf)")
     if min_value is not None and (v <= min_value if strict_min else v < min_value):
         rel = ">" if strict_min else ">="
-        bound = f"{rel} {min_value}" if max_value is None else f"in {'(' if strict_min else '['}{min_value}, {max_value}]"
+        bound = (
+            f"{rel} {min_value}"
+            if max_value is None
+            else f"in {'(' if strict_min else '['}{min_value}, {max_value}]"
+        )
         raise ParameterError(name, value, f"must be {bound}")
     if max_value is not None and v > max_value:
         bound = f"<= {max_value}" if min_value is None else f"in [{min_value}, {max_value}]"
@@ -132,13 +136,30 @@ class RobotParams:
 
     def __post_init__(self) -> None:
         _set(self, "arm_mount_xyz_m", require_vector("arm_mount_xyz_m", self.arm_mount_xyz_m, 3))
-        _set(self, "arm_mount_yaw_rad", require_scalar("arm_mount_yaw_rad", self.arm_mount_yaw_rad,
-                                                       min_value=-2 * math.pi, max_value=2 * math.pi))
+        _set(
+            self,
+            "arm_mount_yaw_rad",
+            require_scalar(
+                "arm_mount_yaw_rad",
+                self.arm_mount_yaw_rad,
+                min_value=-2 * math.pi,
+                max_value=2 * math.pi,
+            ),
+        )
         if not isinstance(self.urdf_path, str):
-            raise ParameterError("urdf_path", self.urdf_path, "must be a path string ('' = shipped URDF)")
-        _set(self, "board_length_m", require_scalar("board_length_m", self.board_length_m,
-                                                    min_value=0.0, strict_min=True))
-        _set(self, "board_mass_kg", require_scalar("board_mass_kg", self.board_mass_kg, min_value=0.0))
+            raise ParameterError(
+                "urdf_path", self.urdf_path, "must be a path string ('' = shipped URDF)"
+            )
+        _set(
+            self,
+            "board_length_m",
+            require_scalar("board_length_m", self.board_length_m, min_value=0.0, strict_min=True),
+        )
+        _set(
+            self,
+            "board_mass_kg",
+            require_scalar("board_mass_kg", self.board_mass_kg, min_value=0.0),
+        )
 
 
 @dataclass(frozen=True)
@@ -148,7 +169,9 @@ class WrenchParams:
     payload_mass_kg: float = 2.3  # [kg] mass beyond the sensor (Robotiq 3F gripper, SPEC §4)
     payload_com_m: Vec3 = (0.0, 0.0, 0.08)  # [m] payload centre of mass in the ft_sensor frame
     gravity_mps2: float = 9.81  # [m/s²]
-    deadband_force_n: float = 1.0  # [N] continuous deadband half-width on |F| (10 σ of FT 300 noise)
+    deadband_force_n: float = (
+        1.0  # [N] continuous deadband half-width on |F| (10 σ of FT 300 noise)
+    )
     deadband_torque_nm: float = 0.1  # [N·m] continuous deadband half-width on |M|
     lowpass_cutoff_hz: float = 10.0  # [Hz] first-order low-pass; 0 disables it
     saturation_force_n: float = 300.0  # [N] FT 300 range per force axis
@@ -156,20 +179,53 @@ class WrenchParams:
     saturation_fraction: float = 0.95  # [-] a reading beyond this fraction of the range is a fault
 
     def __post_init__(self) -> None:
-        _set(self, "payload_mass_kg", require_scalar("payload_mass_kg", self.payload_mass_kg, min_value=0.0))
+        _set(
+            self,
+            "payload_mass_kg",
+            require_scalar("payload_mass_kg", self.payload_mass_kg, min_value=0.0),
+        )
         _set(self, "payload_com_m", require_vector("payload_com_m", self.payload_com_m, 3))
         _set(self, "gravity_mps2", require_scalar("gravity_mps2", self.gravity_mps2, min_value=0.0))
-        _set(self, "deadband_force_n", require_scalar("deadband_force_n", self.deadband_force_n, min_value=0.0))
-        _set(self, "deadband_torque_nm", require_scalar("deadband_torque_nm", self.deadband_torque_nm,
-                                                        min_value=0.0))
-        _set(self, "lowpass_cutoff_hz", require_scalar("lowpass_cutoff_hz", self.lowpass_cutoff_hz,
-                                                       min_value=0.0))
-        _set(self, "saturation_force_n", require_scalar("saturation_force_n", self.saturation_force_n,
-                                                        min_value=0.0, strict_min=True))
-        _set(self, "saturation_torque_nm", require_scalar("saturation_torque_nm", self.saturation_torque_nm,
-                                                          min_value=0.0, strict_min=True))
-        _set(self, "saturation_fraction", require_scalar("saturation_fraction", self.saturation_fraction,
-                                                         min_value=0.0, max_value=1.0, strict_min=True))
+        _set(
+            self,
+            "deadband_force_n",
+            require_scalar("deadband_force_n", self.deadband_force_n, min_value=0.0),
+        )
+        _set(
+            self,
+            "deadband_torque_nm",
+            require_scalar("deadband_torque_nm", self.deadband_torque_nm, min_value=0.0),
+        )
+        _set(
+            self,
+            "lowpass_cutoff_hz",
+            require_scalar("lowpass_cutoff_hz", self.lowpass_cutoff_hz, min_value=0.0),
+        )
+        _set(
+            self,
+            "saturation_force_n",
+            require_scalar(
+                "saturation_force_n", self.saturation_force_n, min_value=0.0, strict_min=True
+            ),
+        )
+        _set(
+            self,
+            "saturation_torque_nm",
+            require_scalar(
+                "saturation_torque_nm", self.saturation_torque_nm, min_value=0.0, strict_min=True
+            ),
+        )
+        _set(
+            self,
+            "saturation_fraction",
+            require_scalar(
+                "saturation_fraction",
+                self.saturation_fraction,
+                min_value=0.0,
+                max_value=1.0,
+                strict_min=True,
+            ),
+        )
 
 
 @dataclass(frozen=True)
@@ -195,23 +251,40 @@ class AdmittanceParams:
 
     def __post_init__(self) -> None:
         for name in ("mass_ee", "mass_base"):
-            _set(self, name, require_vector(name, getattr(self, name), 6, min_value=0.0, strict_min=True))
+            _set(
+                self,
+                name,
+                require_vector(name, getattr(self, name), 6, min_value=0.0, strict_min=True),
+            )
         for name in ("damping_ee", "damping_base", "damping_coupling", "stiffness"):
             _set(self, name, require_vector(name, getattr(self, name), 6, min_value=0.0))
-        _set(self, "eq_position_arm_base_m", require_vector("eq_position_arm_base_m",
-                                                            self.eq_position_arm_base_m, 3))
+        _set(
+            self,
+            "eq_position_arm_base_m",
+            require_vector("eq_position_arm_base_m", self.eq_position_arm_base_m, 3),
+        )
         q = require_vector("eq_quat_base_xyzw", self.eq_quat_base_xyzw, 4)
         n = math.sqrt(sum(v * v for v in q))
         if abs(n - 1.0) > 1e-3:
-            raise ParameterError("eq_quat_base_xyzw", self.eq_quat_base_xyzw,
-                                 f"must be a unit quaternion (x, y, z, w), norm is {n:.6f}")
+            raise ParameterError(
+                "eq_quat_base_xyzw",
+                self.eq_quat_base_xyzw,
+                f"must be a unit quaternion (x, y, z, w), norm is {n:.6f}",
+            )
         _set(self, "eq_quat_base_xyzw", tuple(v / n for v in q))
-        _set(self, "dt_min_s", require_scalar("dt_min_s", self.dt_min_s, min_value=0.0, strict_min=True))
+        _set(
+            self,
+            "dt_min_s",
+            require_scalar("dt_min_s", self.dt_min_s, min_value=0.0, strict_min=True),
+        )
         _set(self, "dt_max_s", require_scalar("dt_max_s", self.dt_max_s, min_value=self.dt_min_s))
         for i, axis in enumerate(("x", "y", "z", "rx", "ry", "rz")):
             if self.damping_ee[i] + self.damping_coupling[i] <= 0.0 and self.stiffness[i] <= 0.0:
-                raise ParameterError("damping_ee", self.damping_ee,
-                                     f"axis {axis}: damping_ee + damping_coupling must be > 0 when stiffness is 0")
+                raise ParameterError(
+                    "damping_ee",
+                    self.damping_ee,
+                    f"axis {axis}: damping_ee + damping_coupling must be > 0 when stiffness is 0",
+                )
 
 
 @dataclass(frozen=True)
@@ -223,24 +296,51 @@ class CostmapParams:
     resolution_m: float = 0.03  # [m/cell]
     # footprint polygon in base_link [m], counter-clockwise; Ridgeback 0.96 × 0.80 m (Table 6.2)
     footprint_m: tuple[Vec2, ...] = ((0.48, 0.40), (-0.48, 0.40), (-0.48, -0.40), (0.48, -0.40))
-    footprint_padding_m: float = 0.0  # [m] costmap_2d footprint_padding (ROS defaults it to 0.01 when unset)
+    footprint_padding_m: float = (
+        0.0  # [m] costmap_2d footprint_padding (ROS defaults it to 0.01 when unset)
+    )
     cost_scaling_factor: float = 10.0  # [1/m] inflation layer (Table 6.2)
     inflation_radius_m: float = 2.0  # [m] inflation layer (Table 6.2)
     obstacle_range_m: float = 2.5  # [m] marking range (costmap_2d default)
     raytrace_range_m: float = 3.0  # [m] clearing range (costmap_2d default)
+    # [-] obstacle layer inf_is_valid (costmap_2d default false): +Inf beams (no return) become
+    # range_max - 0.0001 and clear; when false they are dropped (neither clear nor mark)
+    inf_is_valid: bool = False
+    footprint_clearing_enabled: bool = (
+        True  # [-] obstacle layer clears the cells under the footprint
+    )
 
     def __post_init__(self) -> None:
         for name in ("width_m", "height_m", "resolution_m"):
-            _set(self, name, require_scalar(name, getattr(self, name), min_value=0.0, strict_min=True))
+            _set(
+                self,
+                name,
+                require_scalar(name, getattr(self, name), min_value=0.0, strict_min=True),
+            )
         fp = self.footprint_m
         if isinstance(fp, (str, bytes)) or not isinstance(fp, Sequence) or len(fp) < 3:
             raise ParameterError("footprint_m", fp, "must be a list of at least 3 [x, y] points")
         _set(self, "footprint_m", tuple(tuple(_as_floats("footprint_m", p, 2)) for p in fp))
-        _set(self, "footprint_padding_m", require_scalar("footprint_padding_m", self.footprint_padding_m))
-        _set(self, "cost_scaling_factor", require_scalar("cost_scaling_factor", self.cost_scaling_factor,
-                                                         min_value=0.0, strict_min=True))
+        _set(
+            self,
+            "footprint_padding_m",
+            require_scalar("footprint_padding_m", self.footprint_padding_m),
+        )
+        _set(
+            self,
+            "cost_scaling_factor",
+            require_scalar(
+                "cost_scaling_factor", self.cost_scaling_factor, min_value=0.0, strict_min=True
+            ),
+        )
         for name in ("inflation_radius_m", "obstacle_range_m", "raytrace_range_m"):
             _set(self, name, require_scalar(name, getattr(self, name), min_value=0.0))
+        _set(self, "inf_is_valid", require_bool("inf_is_valid", self.inf_is_valid))
+        _set(
+            self,
+            "footprint_clearing_enabled",
+            require_bool("footprint_clearing_enabled", self.footprint_clearing_enabled),
+        )
 
 
 @dataclass(frozen=True)
@@ -250,7 +350,7 @@ class ObstacleParams:
     model: ObstacleModel = "thesis"  # thesis: costmap gradient (6.1); field: see issue 6
     # [N per (cost unit / m)] F_obs = -k_obs ∇U with U the 0–100 published cost. Not in the thesis:
     # calibrated so that the `frontal` pull stops with about 0.12 m clearance (see docs/calibration.md).
-    k_obs: float = 0.075
+    k_obs: float = 0.016
     enabled: bool = True  # false: F_obs = 0 (used to show that the contact detector can fail)
 
     def __post_init__(self) -> None:
@@ -265,17 +365,34 @@ class IKParams:
 
     dls_damping: float = 0.05  # [-] damped-least-squares λ, applied smoothly near singularities
     dls_threshold: float = 0.1  # [-] smallest singular value below which damping rises
-    ee_position_gain: float = 5.0  # [1/s] closed-loop correction of the EE pose toward the virtual one
+    ee_position_gain: float = (
+        5.0  # [1/s] closed-loop correction of the EE pose toward the virtual one
+    )
     limit_avoidance_gain: float = 1.0  # [1/s] null-space push away from joint position limits
     limit_margin_rad: float = 0.2  # [rad] distance to a joint limit where avoidance starts
 
     def __post_init__(self) -> None:
         _set(self, "dls_damping", require_scalar("dls_damping", self.dls_damping, min_value=0.0))
-        _set(self, "dls_threshold", require_scalar("dls_threshold", self.dls_threshold, min_value=0.0))
-        _set(self, "ee_position_gain", require_scalar("ee_position_gain", self.ee_position_gain, min_value=0.0))
-        _set(self, "limit_avoidance_gain", require_scalar("limit_avoidance_gain", self.limit_avoidance_gain,
-                                                          min_value=0.0))
-        _set(self, "limit_margin_rad", require_scalar("limit_margin_rad", self.limit_margin_rad, min_value=0.0))
+        _set(
+            self,
+            "dls_threshold",
+            require_scalar("dls_threshold", self.dls_threshold, min_value=0.0),
+        )
+        _set(
+            self,
+            "ee_position_gain",
+            require_scalar("ee_position_gain", self.ee_position_gain, min_value=0.0),
+        )
+        _set(
+            self,
+            "limit_avoidance_gain",
+            require_scalar("limit_avoidance_gain", self.limit_avoidance_gain, min_value=0.0),
+        )
+        _set(
+            self,
+            "limit_margin_rad",
+            require_scalar("limit_margin_rad", self.limit_margin_rad, min_value=0.0),
+        )
 
 
 @dataclass(frozen=True)
@@ -288,22 +405,263 @@ class LimitsParams:
     base_yaw_accel_radps2: float = 1.0  # [rad/s²]
     joint_speed_radps: Vec6 = (2.09, 2.09, 3.14, 3.14, 3.14, 3.14)  # [rad/s] UR10 (CB3)
     joint_accel_radps2: Vec6 = (15.0, 15.0, 15.0, 25.0, 25.0, 25.0)  # [rad/s²] UR driver defaults
-    joint_lower_rad: Vec6 = (-2 * math.pi,) * 6  # type: ignore[assignment]  # [rad] UR10 range
-    joint_upper_rad: Vec6 = (2 * math.pi,) * 6  # type: ignore[assignment]  # [rad]
+    joint_lower_rad: Vec6 = (-2 * math.pi,) * 6  # [rad] UR10 range
+    joint_upper_rad: Vec6 = (2 * math.pi,) * 6  # [rad]
     tool_speed_mps: float = 1.0  # [m/s] UR10 tool speed
 
     def __post_init__(self) -> None:
-        for name in ("base_speed_mps", "base_yaw_rate_radps", "base_accel_mps2", "base_yaw_accel_radps2",
-                     "tool_speed_mps"):
-            _set(self, name, require_scalar(name, getattr(self, name), min_value=0.0, strict_min=True))
+        for name in (
+            "base_speed_mps",
+            "base_yaw_rate_radps",
+            "base_accel_mps2",
+            "base_yaw_accel_radps2",
+            "tool_speed_mps",
+        ):
+            _set(
+                self,
+                name,
+                require_scalar(name, getattr(self, name), min_value=0.0, strict_min=True),
+            )
         for name in ("joint_speed_radps", "joint_accel_radps2"):
-            _set(self, name, require_vector(name, getattr(self, name), 6, min_value=0.0, strict_min=True))
+            _set(
+                self,
+                name,
+                require_vector(name, getattr(self, name), 6, min_value=0.0, strict_min=True),
+            )
         lo = require_vector("joint_lower_rad", self.joint_lower_rad, 6)
         hi = require_vector("joint_upper_rad", self.joint_upper_rad, 6)
         if any(a >= b for a, b in zip(lo, hi, strict=True)):
-            raise ParameterError("joint_lower_rad", self.joint_lower_rad, "every element must be < joint_upper_rad")
+            raise ParameterError(
+                "joint_lower_rad", self.joint_lower_rad, "every element must be < joint_upper_rad"
+            )
         _set(self, "joint_lower_rad", lo)
         _set(self, "joint_upper_rad", hi)
+
+
+@dataclass(frozen=True)
+class WatchdogParams:
+    """Input timeouts: an input older than its timeout stops the robot and raises a stale-input fault."""
+
+    wrench_timeout_s: float = 0.05  # [s] five periods of the 100 Hz FT 300
+    scan_timeout_s: float = 0.125  # [s] five periods of the 40 Hz UST-10LX
+    odometry_timeout_s: float = 0.1  # [s] five periods of the 50 Hz Ridgeback odometry
+    joints_timeout_s: float = 0.05  # [s] several periods of the 125 Hz UR joint states
+    future_tolerance_s: float = 0.01  # [s] a stamp further in the future than this is invalid
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            _set(
+                self,
+                f.name,
+                require_scalar(f.name, getattr(self, f.name), min_value=0.0, strict_min=True),
+            )
+
+
+@dataclass(frozen=True)
+class SafetyParams:
+    """Hard safety layer (issue 5, docs/safety.md): braking filter on the base twist, bounds.
+
+    The filter limits the speed toward every obstacle point so that the base, braking at
+    ``decel_mps2`` and ``yaw_decel_radps2`` (never more than :class:`LimitsParams` allows) after
+    ``delay_s``, stops before the clearance ``d_stop_m``. Off, it passes the twist through.
+    """
+
+    enabled: bool = True  # [-] false: no filter (reproduces the thesis exactly)
+    d_stop_m: float = 0.05  # [m] footprint clearance at which the base must have stopped
+    decel_mps2: float = 2.5  # [m/s²] linear braking assumed (Ridgeback limit, LimitsParams)
+    yaw_decel_radps2: float = 1.0  # [rad/s²] yaw braking assumed (Ridgeback limit)
+    delay_s: float = 0.01  # [s] delay before braking starts: one 100 Hz period (dt if longer)
+    yaw_budget_fraction: float = 0.5  # [-] share of each clearance budget kept for rotation
+    yaw_weight_m: float = 0.5  # [m] filter metric: 1 rad/s of yaw change costs like this in m/s
+    max_penetration_m: float = 0.10  # [m] points deeper inside the footprint are ignored
+    stop_speed_mps: float = 0.005  # [m/s] filtered speed below which the base counts as stopped
+    max_ee_offset_m: float = 0.20  # [m] bound on |X_error| position (arm workspace around X_eq)
+    max_ee_angle_rad: float = 0.8  # [rad] bound on the X_error rotation angle
+
+    def __post_init__(self) -> None:
+        _set(self, "enabled", require_bool("enabled", self.enabled))
+        for name in ("d_stop_m", "delay_s", "max_penetration_m", "stop_speed_mps"):
+            _set(self, name, require_scalar(name, getattr(self, name), min_value=0.0))
+        for name in (
+            "decel_mps2",
+            "yaw_decel_radps2",
+            "yaw_weight_m",
+            "max_ee_offset_m",
+            "max_ee_angle_rad",
+        ):
+            _set(
+                self,
+                name,
+                require_scalar(name, getattr(self, name), min_value=0.0, strict_min=True),
+            )
+        beta = require_scalar("yaw_budget_fraction", self.yaw_budget_fraction)
+        if not 0.0 < beta < 1.0:
+            raise ParameterError(
+                "yaw_budget_fraction", self.yaw_budget_fraction, "must be in (0, 1)"
+            )
+        _set(self, "yaw_budget_fraction", beta)
+        if self.max_ee_angle_rad > math.pi:
+            raise ParameterError(
+                "max_ee_angle_rad", self.max_ee_angle_rad, f"must be in (0, {math.pi:.6f}]"
+            )
+
+
+@dataclass(frozen=True)
+class FieldParams:
+    """Footprint-aware obstacle field (``obstacle.model: field``, issue 6; see docs/field.md).
+
+    The potential of a clearance d is U(d) = F0·d0/(p+1)·(1 − d/d0)^(p+1) for 0 ≤ d < d0 (zero,
+    with zero slope, at d0; linear beyond contact), blended over the points by soft-min weights
+    exp(−d/τ).
+    The group also holds the obstacle memory, the human mask and the direction proposal.
+    """
+
+    influence_m: float = 0.25  # [m] d0: clearance where the potential and its slope reach zero
+    contact_force_n: float = 20.0  # [N] F0: barrier force at zero clearance (held beyond contact)
+    barrier_exponent: float = 2.0  # [-] p: the force is F0·(1 − d/d0)^p
+    temperature_m: float = 0.08  # [m] τ of the soft-min weights exp(−d/τ) blending the points
+    ignore_inside_m: float = 0.10  # [m] points deeper inside a footprint than this are self-returns
+    include_board: bool = True  # [-] add the carried board's rectangle (from grasp along the board)
+    board_width_m: float = 0.10  # [m] board section across its length (SPEC §4)
+    select_margin_m: float = 0.15  # [m] points kept at update() beyond the reach of the potential
+    lowpass_cutoff_hz: float = 5.0  # [Hz] first-order low-pass of the output wrench; 0 disables it
+    rate_limit_force_nps: float = 200.0  # [N/s] slew limit of fx and fy; 0 disables it
+    rate_limit_torque_nmps: float = 100.0  # [N·m/s] slew limit of tau_z; 0 disables it
+    memory_resolution_m: float = 0.05  # [m] cell size of the odom-frame obstacle memory
+    memory_window_m: float = 8.0  # [m] side of the square memory window kept around the robot
+    memory_decay_s: float = 20.0  # [s] confidence time constant of a cell not hit again
+    memory_min_confidence: float = 0.05  # [-] cells whose confidence falls below are forgotten
+    memory_fade_m: float = 0.25  # [m] a cell of confidence c counts as (1 − c)·fade farther away
+    free_memory_s: float = 30.0  # [s] space seen free becomes unknown again after this
+    point_smoothing: float = 0.1  # [-] smallest weight of a new scan in a cell's running mean point
+    clear_margin_m: float = 0.03  # [m] beams reaching this far beyond a cell's point see through it
+    mark_range_m: float = 4.0  # [m] hits farther than this do not mark
+    beam_window: int = 4  # [beams] half-width of the edge-preserving range smoothing; 0 disables it
+    beam_edge_m: float = 0.12  # [m] neighbouring beams differing more in range are not averaged
+    known_resolution_m: float = 0.10  # [m] cell size of the seen/unknown grid
+    known_range_m: float = 3.0  # [m] cells within this range of a LIDAR are marked seen
+    unknown_speed_mps: float = 0.15  # [m/s] speed cap for motion toward never-seen space
+    unknown_lookahead_m: float = 0.6  # [m] depth ahead of the footprint checked for unknown space
+    human_offset_m: float = 0.35  # [m] human body centre beyond board_end, along the board
+    human_mask_radius_m: float = 0.45  # [m] obstacle points this close to the human are dropped
+    direction_enabled: bool = True  # [-] propose a side when the pull runs straight into a face
+    min_pull_n: float = 2.0  # [N] weaker planar pulls propose nothing
+    pull_filter_s: float = 0.3  # [s] time constant of the low-passed pull direction
+    engage_distance_m: float = 0.5  # [m] an obstacle this close ahead of the front engages
+    stall_speed_mps: float = 0.05  # [m/s] ... and the base has slowed below this along the pull
+    face_angle_on_rad: float = 0.44  # [rad] engage when pull and face normal are within this (25°)
+    face_angle_off_rad: float = 0.70  # [rad] release when they are farther apart than this (40°)
+    gap_margin_m: float = 0.025  # [m] free width needed on each side of the footprint
+    max_shift_m: float = 3.0  # [m] largest sideways detour considered
+    lookahead_m: float = 1.0  # [m] depth ahead in which a shifted path must be free
+    tangential_gain: float = 0.5  # [-] tangential force per newton of pull
+    tangential_max_n: float = 4.0  # [N] largest tangential force
+    shift_gain_npm: float = 30.0  # [N/m] tangential force per metre of shift still to go
+    tangential_rate_nps: float = 8.0  # [N/s] ramp of the tangential force
+    switch_margin_m: float = 0.3  # [m] the other side must be nearer by this to switch to it
+    hold_s: float = 1.0  # [s] a choice is kept this long after the face is no longer ahead
+    blocked_confirm_s: float = 0.5  # [s] no free side for this long reports blocked
+
+    def __post_init__(self) -> None:
+        positive = (
+            "influence_m",
+            "contact_force_n",
+            "temperature_m",
+            "board_width_m",
+            "memory_resolution_m",
+            "memory_window_m",
+            "memory_decay_s",
+            "free_memory_s",
+            "mark_range_m",
+            "known_resolution_m",
+            "known_range_m",
+            "unknown_speed_mps",
+            "human_mask_radius_m",
+            "pull_filter_s",
+            "lookahead_m",
+            "max_shift_m",
+        )
+        for name in positive:
+            _set(
+                self,
+                name,
+                require_scalar(name, getattr(self, name), min_value=0.0, strict_min=True),
+            )
+        non_negative = (
+            "ignore_inside_m",
+            "select_margin_m",
+            "lowpass_cutoff_hz",
+            "rate_limit_force_nps",
+            "rate_limit_torque_nmps",
+            "memory_fade_m",
+            "clear_margin_m",
+            "beam_edge_m",
+            "unknown_lookahead_m",
+            "human_offset_m",
+            "min_pull_n",
+            "engage_distance_m",
+            "stall_speed_mps",
+            "gap_margin_m",
+            "tangential_gain",
+            "tangential_max_n",
+            "shift_gain_npm",
+            "tangential_rate_nps",
+            "switch_margin_m",
+            "hold_s",
+            "blocked_confirm_s",
+        )
+        for name in non_negative:
+            _set(self, name, require_scalar(name, getattr(self, name), min_value=0.0))
+        _set(
+            self,
+            "barrier_exponent",
+            require_scalar("barrier_exponent", self.barrier_exponent, min_value=1.0, max_value=8.0),
+        )
+        for name in ("memory_min_confidence", "point_smoothing"):
+            _set(
+                self,
+                name,
+                require_scalar(
+                    name, getattr(self, name), min_value=0.0, max_value=1.0, strict_min=True
+                ),
+            )
+        for name in ("include_board", "direction_enabled"):
+            _set(self, name, require_bool(name, getattr(self, name)))
+        if (
+            isinstance(self.beam_window, bool)
+            or not isinstance(self.beam_window, int)
+            or not 0 <= self.beam_window <= 50
+        ):
+            raise ParameterError("beam_window", self.beam_window, "must be an integer in [0, 50]")
+        _set(
+            self,
+            "face_angle_on_rad",
+            require_scalar(
+                "face_angle_on_rad", self.face_angle_on_rad, min_value=0.0, max_value=math.pi / 2
+            ),
+        )
+        _set(
+            self,
+            "face_angle_off_rad",
+            require_scalar(
+                "face_angle_off_rad",
+                self.face_angle_off_rad,
+                min_value=self.face_angle_on_rad,
+                max_value=math.pi / 2,
+            ),
+        )
+        if self.known_resolution_m < self.memory_resolution_m:
+            raise ParameterError(
+                "known_resolution_m",
+                self.known_resolution_m,
+                f"must be >= memory_resolution_m ({self.memory_resolution_m})",
+            )
+        if self.memory_window_m < 4.0 * self.memory_resolution_m:
+            raise ParameterError(
+                "memory_window_m",
+                self.memory_window_m,
+                f"must be >= 4 cells ({4.0 * self.memory_resolution_m} m)",
+            )
 
 
 @dataclass(frozen=True)
@@ -318,9 +676,16 @@ class ControllerParams:
     obstacle: ObstacleParams = field(default_factory=ObstacleParams)
     ik: IKParams = field(default_factory=IKParams)
     limits: LimitsParams = field(default_factory=LimitsParams)
+    watchdog: WatchdogParams = field(default_factory=WatchdogParams)
+    safety: SafetyParams = field(default_factory=SafetyParams)
+    field_model: FieldParams = field(default_factory=FieldParams)
 
     def __post_init__(self) -> None:
-        _set(self, "rate_hz", require_scalar("rate_hz", self.rate_hz, min_value=1.0, max_value=2000.0))
+        _set(
+            self,
+            "rate_hz",
+            require_scalar("rate_hz", self.rate_hz, min_value=1.0, max_value=2000.0),
+        )
 
     @property
     def dt_s(self) -> float:
@@ -382,11 +747,15 @@ def load_params(path: str | os.PathLike[str]) -> ControllerParams:
     try:
         text = p.read_text()
     except OSError as exc:
-        raise ParameterError("params file", str(p), f"must be a readable file ({exc.strerror})") from None
+        raise ParameterError(
+            "params file", str(p), f"must be a readable file ({exc.strerror})"
+        ) from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ParameterError("params file", str(p), f"must be valid YAML ({str(exc).splitlines()[0]})") from None
+        raise ParameterError(
+            "params file", str(p), f"must be valid YAML ({str(exc).splitlines()[0]})"
+        ) from None
     return from_dict(ControllerParams, data)
 
 
@@ -404,6 +773,7 @@ def write_text_atomic(path: Path, text: str) -> None:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600; a written result is an ordinary readable file
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

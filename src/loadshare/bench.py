@@ -1,0 +1,116 @@
+"""Benchmarks behind ``loadshare bench``: they print figures and never fail on timing.
+
+Each benchmark returns a dict of figures; medians and p99 are over repeated calls in one run, on
+whatever else the (shared) machine is doing, so compare ratios measured in the same run.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from loadshare.controller import Controller
+from loadshare.costmap import Costmap
+from loadshare.params import ControllerParams
+from loadshare.synthetic import Box2D, SyntheticBench
+
+SPEC_KEYS = (
+    "control_step_us_p50",
+    "control_step_us_p99",
+    "costmap_update_ms_p50",
+    "costmap_update_ms_p99",
+    "field_update_ms_p50",
+    "safety_filter_us_p50",
+    "sim_realtime_factor",
+    "ros_latency_ms_p50",
+    "ros_latency_ms_p99",
+)
+
+
+def _percentiles_us(samples_s: list[float]) -> tuple[float, float]:
+    a = np.asarray(samples_s) * 1e6
+    return float(np.percentile(a, 50)), float(np.percentile(a, 99))
+
+
+def _bench_scene() -> tuple[Controller, SyntheticBench]:
+    controller = Controller(ControllerParams())
+    bench = SyntheticBench(
+        model=controller.robot_model,
+        boxes=[
+            Box2D((1.3, 0.5), (0.356, 0.356)),
+            Box2D((1.0, -0.9), (0.356, 0.356)),
+            Box2D((0.0, 1.5), (4.0, 0.1)),
+            Box2D((0.0, -1.5), (4.0, 0.1)),
+        ],
+        payload=controller.params.wrench,
+    )
+    bench.q_arm = controller.robot_model.nominal_arm_configuration()
+    bench.wrench_human_grasp = np.array([5.0, 1.0, 0.0, 0.0, 0.0, 0.2])
+    return controller, bench
+
+
+def bench_control_step(n: int = 2000) -> dict[str, float]:
+    """Median/p99 of one ``Controller.step`` without a costmap update (no new scan) [µs]."""
+    controller, bench = _bench_scene()
+    controller.step(bench.inputs(with_scan=True), 0.01)
+    samples = []
+    for _ in range(n):
+        inputs = bench.inputs(with_scan=False)
+        t0 = time.perf_counter()
+        cmd = controller.step(inputs, 0.01)
+        samples.append(time.perf_counter() - t0)
+        bench.apply(cmd.twist_base, cmd.joint_velocities_radps, 0.01)
+        if (
+            bench.t_s - (controller._last_scan_stamp_s or 0.0) > 0.1
+        ):  # keep the scan fresh, off the clock
+            controller.step(bench.inputs(with_scan=True), 0.0)
+    p50, p99 = _percentiles_us(samples)
+    return {"control_step_us_p50": p50, "control_step_us_p99": p99}
+
+
+def bench_costmap_update(n: int = 500) -> dict[str, float]:
+    """Median/p99 of one costmap update from a 1081-beam scan [ms]."""
+    controller, bench = _bench_scene()
+    costmap = Costmap(controller.params.costmap)
+    scan = bench.scan()
+    T = controller.robot_model.frame_pose_base(np.zeros(6), "laser")
+    pose_laser = np.array([T[0, 3], T[1, 3], 0.0])
+    pose_base = np.zeros(3)
+    samples = []
+    for k in range(n):
+        pose_base[0] = pose_laser[0] - T[0, 3] + 0.001 * (k % 7)
+        t0 = time.perf_counter()
+        costmap.update_from_scan(scan, pose_laser, pose_base)
+        samples.append(time.perf_counter() - t0)
+    p50, p99 = _percentiles_us(samples)
+    return {"costmap_update_ms_p50": p50 / 1e3, "costmap_update_ms_p99": p99 / 1e3}
+
+
+def available_benchmarks() -> dict[str, Callable[[], dict[str, Any]]]:
+    """Benchmarks by name; later modules (simulator, ROS, safety) add theirs here."""
+    benches: dict[str, Callable[[], dict[str, Any]]] = {
+        "control_step": bench_control_step,
+        "costmap_update": bench_costmap_update,
+    }
+    return benches
+
+
+def run_benchmarks(
+    names: list[str] | None = None, progress: Callable[[str], None] | None = None
+) -> dict[str, Any]:
+    """Run the named benchmarks (all when None); every SPEC key is present (None = not measured)."""
+    benches = available_benchmarks()
+    out: dict[str, Any] = dict.fromkeys(SPEC_KEYS)
+    not_measured: list[str] = []
+    for name, fn in benches.items():
+        if names and name not in names:
+            continue
+        if progress:
+            progress(name)
+        out.update(fn())
+    not_measured = [k for k in SPEC_KEYS if out[k] is None]
+    out["not_measured"] = not_measured
+    return out

@@ -1,0 +1,257 @@
+"""One control cycle of loadshare: sensor inputs in, base and arm commands out (SPEC §2).
+
+Data flow of :meth:`Controller.step` (thesis Fig. 6.1)::
+
+    inputs ─► checks (shape, finiteness, stamps) ─► FK of the measured arm
+    wrench ─► tare / gravity / adjoint / deadband / low-pass ─► F_ext (grasp origin, base_link axes)
+    scan   ─► rolling-window costmap ─► F_obs = −k_obs ∇U                       (6.1)
+    F_ext, F_obs ─► two-mass admittance (ZOH)  ─► virtual base and EE twists    (6.3)–(6.5)
+    virtual twists ─► task-priority IK ─► cmd_vel (base_link), joint velocities and targets (6.21)
+
+Any fault (stale or invalid input, FT saturation, disabled) commands zero motion and holds the
+measured joint positions; the fault is named in the status. The module imports neither ROS nor MuJoCo.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from loadshare.admittance import TwoMassAdmittance, equilibrium_pose_base, x_error_from_poses
+from loadshare.costmap import Costmap
+from loadshare.ik import TaskPriorityIK
+from loadshare.input_check import InputFault, check_inputs
+from loadshare.io_types import (
+    ControllerCommands,
+    ControllerInputs,
+    ControllerSignals,
+    FloatArray,
+    ScanInput,
+    Status,
+    StatusCode,
+)
+from loadshare.kinematics import RobotModel
+from loadshare.obstacles.thesis_force import thesis_obstacle_force
+from loadshare.params import ControllerParams
+from loadshare.rotations import matrix_from_rotvec, rotvec_from_matrix
+from loadshare.wrench import WrenchPipeline
+
+_FAULT_ORDER = (
+    StatusCode.INVALID_INPUT,
+    StatusCode.STALE_INPUT,
+    StatusCode.FT_SATURATED,
+    StatusCode.DISABLED,
+)
+
+
+class Controller:
+    """The loadshare controller: admittance + obstacle avoidance + whole-body IK.
+
+    Args:
+        params: every parameter (thesis defaults when omitted).
+        robot_model: a prebuilt kinematic model (built from ``params.robot`` when omitted).
+    """
+
+    def __init__(
+        self, params: ControllerParams | None = None, robot_model: RobotModel | None = None
+    ) -> None:
+        self.params = params if params is not None else ControllerParams()
+        self.robot_model = robot_model if robot_model is not None else RobotModel(self.params.robot)
+        self.wrench_pipeline = WrenchPipeline(self.params.wrench)
+        self.admittance = TwoMassAdmittance(self.params.admittance)
+        self.costmap = Costmap(self.params.costmap)
+        self.ik = TaskPriorityIK(self.robot_model, self.params.ik, self.params.limits)
+        # X_eq (6.6): position given in arm_base_link, orientation in base_link axes.
+        self.p_eq_base, self.R_eq_base = equilibrium_pose_base(
+            self.params.admittance, self.params.robot
+        )
+        T_base_laser = self.robot_model.frame_pose_base(np.zeros(6), "laser")
+        self._laser_xy_base = T_base_laser[:2, 3].copy()
+        self._laser_yaw_base = float(np.arctan2(T_base_laser[1, 0], T_base_laser[0, 0]))
+        self._enabled = True
+        self._tare_requested = False
+        self._last_scan_stamp_s: float | None = None
+        self._last_t_s: float | None = None
+        self._expected_beams: int | None = None
+        self._last_target: FloatArray | None = None
+        self._virtual_state_synced = False
+
+    # ------------------------------------------------------------------ requests
+    def tare(self) -> None:
+        """Tare the F/T sensor on the next cycle (call with nobody touching the object)."""
+        self._tare_requested = True
+
+    def enable(self, enabled: bool = True) -> None:
+        """Enable or disable; disabled, the controller commands zero and holds the arm."""
+        if enabled and not self._enabled:
+            self.admittance.reset()
+            self.wrench_pipeline.reset()
+        self._enabled = enabled
+
+    @property
+    def enabled(self) -> bool:
+        """Whether the controller commands motion."""
+        return self._enabled
+
+    def reset(self) -> None:
+        """Forget the virtual state, the filters and the map; keep the F/T bias and the enable flag."""
+        self.admittance.reset()
+        self.wrench_pipeline.reset()
+        self.costmap = Costmap(self.params.costmap)
+        self._last_scan_stamp_s = None
+        self._last_t_s = None
+        self._virtual_state_synced = False
+
+    # ------------------------------------------------------------------ the cycle
+    def step(self, inputs: ControllerInputs, dt_s: float) -> ControllerCommands:
+        """Run one control cycle.
+
+        Args:
+            inputs: the latest sensor data; ``inputs.scan`` is None when no new scan arrived.
+            dt_s: measured time since the previous cycle [s] (clamped by the admittance).
+
+        Returns:
+            Commands that are always finite: zero motion with a fault status when any input is bad.
+        """
+        if not isinstance(dt_s, (int, float)) or not math.isfinite(dt_s):
+            dt_s = self.params.dt_s  # a broken clock is not a reason to integrate garbage
+        faults = check_inputs(inputs, self.params.watchdog, self._expected_beams)
+        faults += self._scan_staleness(inputs, faults)
+        if not faults and self._last_t_s is not None and inputs.t_s < self._last_t_s:
+            faults.append(
+                InputFault(
+                    StatusCode.INVALID_INPUT,
+                    "clock",
+                    f"t_s = {inputs.t_s:.4f}: must not go back from {self._last_t_s:.4f}",
+                )
+            )
+        if faults:
+            return self._stop(inputs, faults)
+        self._last_t_s = float(inputs.t_s)
+
+        q_arm = np.asarray(inputs.joints.positions_rad, dtype=np.float64)
+        pose_odom = np.asarray(inputs.odometry.pose_odom, dtype=np.float64)
+        T_base_grasp = self.robot_model.frame_pose_base(q_arm, "grasp")
+        T_base_ft = self.robot_model.frame_pose_base(q_arm, "ft_sensor")
+        wrench_ft = np.asarray(inputs.wrench.wrench_ft, dtype=np.float64)
+        if not self._virtual_state_synced:
+            # Start (or resume) the virtual system where the arm really is, so nothing jumps.
+            self.admittance.reset(self.measured_x_error(q_arm))
+            self._virtual_state_synced = True
+        if self._tare_requested:
+            self.wrench_pipeline.tare(wrench_ft, T_base_ft[:3, :3])
+            self._tare_requested = False
+        adm = self.params.admittance
+        dt_filter_s = min(max(dt_s, adm.dt_min_s), adm.dt_max_s)
+        wres = self.wrench_pipeline.process(
+            wrench_ft, T_base_ft[:3, :3], T_base_ft[:3, 3] - T_base_grasp[:3, 3], dt_filter_s
+        )
+
+        if inputs.scan is not None:
+            self._update_costmap(inputs.scan, pose_odom)
+        wrench_obs = np.zeros(3)
+        obstacle = self.params.obstacle
+        if obstacle.enabled:
+            wrench_obs = thesis_obstacle_force(self.costmap, pose_odom, obstacle.k_obs)
+
+        if wres.saturated:
+            return self._stop(
+                inputs,
+                [
+                    InputFault(
+                        StatusCode.FT_SATURATED,
+                        "wrench",
+                        "wrench: F/T reading beyond the sensor range",
+                    )
+                ],
+            )
+        if not self._enabled:
+            return self._stop(inputs, [InputFault(StatusCode.DISABLED, "", "disabled")])
+
+        ares = self.admittance.step(wres.wrench_grasp, wrench_obs, dt_s)
+        # Desired relative grasp pose from the virtual state: X_des = X_eq ⊕ X_error.
+        p_des = self.p_eq_base + ares.x_error[:3]
+        R_des = matrix_from_rotvec(ares.x_error[3:]) @ self.R_eq_base
+        pose_error = np.concatenate(
+            [p_des - T_base_grasp[:3, 3], rotvec_from_matrix(R_des @ T_base_grasp[:3, :3].T)]
+        )
+        q = np.concatenate([pose_odom, q_arm])
+        ik = self.ik.solve(q, ares.twist_base_des, ares.twist_ee_rel_des, ares.dt_s, pose_error)
+
+        self._last_target = ik.joint_positions_target_rad
+        signals = ControllerSignals(
+            wrench_ext=wres.wrench_grasp,
+            wrench_obs=wrench_obs,
+            twist_base_virtual=ares.twist_base_des,
+            twist_ee_virtual=ares.twist_ee_rel_des,
+            x_error=ares.x_error,
+            dt_s=ares.dt_s,
+            dt_clamped=ares.dt_clamped,
+            safety_scale=ik.scale,
+        )
+        return ControllerCommands(
+            twist_base=ik.twist_base,
+            joint_velocities_radps=ik.joint_velocities_radps,
+            joint_positions_target_rad=ik.joint_positions_target_rad,
+            status=Status(),
+            signals=signals,
+        )
+
+    def measured_x_error(self, q_arm: FloatArray) -> FloatArray:
+        """X_error (6.5) of the measured arm configuration [m, rad], base_link axes."""
+        return x_error_from_poses(
+            self.robot_model.frame_pose_base(q_arm, "grasp"), self.p_eq_base, self.R_eq_base
+        )
+
+    # ------------------------------------------------------------------ helpers
+    def _update_costmap(self, scan: ScanInput, pose_odom: FloatArray) -> None:
+        c, s = np.cos(pose_odom[2]), np.sin(pose_odom[2])
+        xy = pose_odom[:2] + np.array([[c, -s], [s, c]]) @ self._laser_xy_base
+        pose_laser = np.array([xy[0], xy[1], pose_odom[2] + self._laser_yaw_base])
+        self.costmap.update_from_scan(scan, pose_laser, pose_odom)
+        self._last_scan_stamp_s = float(scan.stamp_s)
+        self._expected_beams = int(np.asarray(scan.ranges_m).size)
+
+    def _scan_staleness(
+        self, inputs: ControllerInputs, faults: list[InputFault]
+    ) -> list[InputFault]:
+        if inputs.scan is not None or any(f.input == "scan" for f in faults):
+            return []
+        if self._last_scan_stamp_s is None:
+            return [InputFault(StatusCode.STALE_INPUT, "scan", "scan: none received yet")]
+        age = inputs.t_s - self._last_scan_stamp_s
+        if age > self.params.watchdog.scan_timeout_s:
+            return [
+                InputFault(
+                    StatusCode.STALE_INPUT,
+                    "scan",
+                    f"scan is {age:.3f} s old: must be at most {self.params.watchdog.scan_timeout_s:.3f} s",
+                )
+            ]
+        return []
+
+    def _stop(self, inputs: ControllerInputs, faults: list[InputFault]) -> ControllerCommands:
+        """Zero motion, hold the measured arm (or the last target), report the worst fault."""
+        worst = min(faults, key=lambda f: _FAULT_ORDER.index(f.code))
+        names = tuple(sorted({f.input for f in faults if f.code == worst.code and f.input}))
+        status = Status(
+            code=worst.code,
+            inputs=names,
+            message=worst.message,
+            faults=tuple(sorted({str(f.code) for f in faults})),
+        )
+        try:
+            hold = np.asarray(inputs.joints.positions_rad, dtype=np.float64)
+            if hold.shape != (6,) or not np.all(np.isfinite(hold)):
+                raise ValueError
+        except (AttributeError, TypeError, ValueError):
+            hold = self._last_target if self._last_target is not None else np.zeros(6)
+        self._virtual_state_synced = False
+        return ControllerCommands(
+            twist_base=np.zeros(3),
+            joint_velocities_radps=np.zeros(6),
+            joint_positions_target_rad=hold.copy(),
+            status=status,
+            signals=ControllerSignals(),
+        )

@@ -1,0 +1,185 @@
+"""Controller.step end to end on the synthetic bench: physics of the whole chain, and bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from loadshare.controller import Controller
+from loadshare.io_types import ControllerInputs, StatusCode
+from loadshare.params import ControllerParams, WrenchParams
+from loadshare.synthetic import Box2D, SyntheticBench
+
+
+@pytest.fixture(scope="module")
+def controller_factory():
+    base = Controller(ControllerParams())
+    model = base.robot_model
+
+    def make(params: ControllerParams | None = None) -> tuple[Controller, SyntheticBench]:
+        c = Controller(params or ControllerParams(), robot_model=model)
+        bench = SyntheticBench(model=model, payload=c.params.wrench)
+        bench.q_arm = model.nominal_arm_configuration()
+        c.tare()
+        return c, bench
+
+    return make
+
+
+def run(controller: Controller, bench: SyntheticBench, seconds: float, scan_every: int = 2):
+    dt = controller.params.dt_s
+    out = []
+    for k in range(round(seconds / dt)):
+        cmd = controller.step(bench.inputs(with_scan=k % scan_every == 0), dt)
+        bench.apply(cmd.twist_base, cmd.joint_velocities_radps, dt)
+        out.append(cmd)
+    return out
+
+
+def test_constant_pull_in_free_space_drives_the_base_at_force_over_damping(
+    controller_factory,
+) -> None:
+    # Steady state of (6.3)/(6.4): K X_error = F_ext and D_base v_base = K X_error, so v = F/D_base.
+    # F_ext is the pull less the continuous deadband (|F| − 1 N).
+    controller, bench = controller_factory()
+    run(controller, bench, 0.1)
+    bench.wrench_human_grasp = np.array([11.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    cmds = run(controller, bench, 4.0)
+    deadband = controller.params.wrench.deadband_force_n
+    expected = (11.0 - deadband) / controller.params.admittance.damping_base[0]
+    assert cmds[-1].status.code == StatusCode.OK
+    assert cmds[-1].twist_base[0] == pytest.approx(expected, rel=1e-3)
+    assert abs(cmds[-1].twist_base[1]) < 1e-6 and abs(cmds[-1].twist_base[2]) < 1e-6
+    # The grasp offset settles at F/K ahead of the equilibrium.
+    x_err = controller.measured_x_error(bench.q_arm)
+    assert x_err[0] == pytest.approx(
+        (11.0 - deadband) / controller.params.admittance.stiffness[0], abs=2e-3
+    )
+
+
+def test_frontal_pull_stops_in_front_of_the_box(controller_factory) -> None:
+    controller, bench = controller_factory()
+    bench.boxes = [Box2D((2.5, 0.0), (0.356, 0.356))]
+    run(controller, bench, 0.1)
+    bench.wrench_human_grasp = np.array([6.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # the `frontal` pull
+    cmds = run(controller, bench, 25.0)
+    speeds = np.array([c.twist_base[0] for c in cmds[-100:]])
+    assert np.all(np.abs(speeds) < 0.01)
+    # Exact LIDAR (no noise): the stop lies inside the proximity band, short of the box.
+    assert 0.0 < bench.footprint_clearance_m() < 0.2
+    # At rest (6.3) reduces to K X_error + F_obs = 0 and (6.4) to K X_error = F_ext: F_obs = −F_ext.
+    deadband = controller.params.wrench.deadband_force_n
+    assert cmds[-1].signals.wrench_obs[0] == pytest.approx(-(6.0 - deadband), abs=0.05)
+
+
+def _with(inputs: ControllerInputs, **changes) -> ControllerInputs:
+    return dataclasses.replace(inputs, **changes)
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        "nan_wrench",
+        "inf_joint",
+        "short_joints",
+        "nan_pose",
+        "stale_odometry",
+        "future_wrench",
+        "clock_nan",
+        "scan_wrong_beams",
+    ],
+)
+def test_bad_input_commands_zero_motion_and_names_the_input(controller_factory, case: str) -> None:
+    controller, bench = controller_factory()
+    run(controller, bench, 0.2)
+    bench.wrench_human_grasp = np.array([20.0, 5.0, 0.0, 0.0, 0.0, 1.0])
+    run(controller, bench, 0.5)
+    good = bench.inputs(with_scan=True)
+    if case == "nan_wrench":
+        bad = _with(good, wrench=dataclasses.replace(good.wrench, wrench_ft=np.full(6, np.nan)))
+        name = "wrench"
+    elif case == "inf_joint":
+        q = good.joints.positions_rad.copy()
+        q[2] = np.inf
+        bad = _with(good, joints=dataclasses.replace(good.joints, positions_rad=q))
+        name = "joints"
+    elif case == "short_joints":
+        bad = _with(good, joints=dataclasses.replace(good.joints, positions_rad=np.zeros(5)))
+        name = "joints"
+    elif case == "nan_pose":
+        bad = _with(
+            good,
+            odometry=dataclasses.replace(good.odometry, pose_odom=np.array([0.0, np.nan, 0.0])),
+        )
+        name = "odometry"
+    elif case == "stale_odometry":
+        bad = _with(good, odometry=dataclasses.replace(good.odometry, stamp_s=good.t_s - 1.0))
+        name = "odometry"
+    elif case == "future_wrench":
+        bad = _with(good, wrench=dataclasses.replace(good.wrench, stamp_s=good.t_s + 1.0))
+        name = "wrench"
+    elif case == "clock_nan":
+        bad = _with(good, t_s=float("nan"))
+        name = "clock"
+    else:
+        bad = _with(good, scan=dataclasses.replace(good.scan, ranges_m=np.ones(100)))
+        name = "scan"
+    cmd = controller.step(bad, 0.01)
+    assert cmd.status.is_fault
+    assert name in cmd.status.inputs
+    assert "\n" not in cmd.status.message
+    assert np.all(cmd.twist_base == 0.0) and np.all(cmd.joint_velocities_radps == 0.0)
+    assert np.all(np.isfinite(cmd.joint_positions_target_rad))
+    # Fresh good data resumes motion.
+    for _ in range(5):
+        cmd = controller.step(bench.inputs(with_scan=True), 0.01)
+        bench.apply(cmd.twist_base, cmd.joint_velocities_radps, 0.01)
+    assert cmd.status.code == StatusCode.OK
+
+
+def test_saturated_sensor_is_a_fault_not_a_command(controller_factory) -> None:
+    controller, bench = controller_factory()
+    run(controller, bench, 0.2)
+    bench.wrench_human_grasp = np.array([299.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    cmd = controller.step(bench.inputs(with_scan=True), 0.01)
+    assert cmd.status.code == StatusCode.FT_SATURATED
+    assert np.all(cmd.twist_base == 0.0)
+
+
+def test_disabled_controller_commands_zero_and_holds_the_arm(controller_factory) -> None:
+    controller, bench = controller_factory()
+    run(controller, bench, 0.2)
+    bench.wrench_human_grasp = np.array([20.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    controller.enable(False)
+    cmd = controller.step(bench.inputs(with_scan=True), 0.01)
+    assert cmd.status.code == StatusCode.DISABLED
+    np.testing.assert_array_equal(cmd.joint_positions_target_rad, bench.q_arm)
+    controller.enable(True)
+    cmds = run(controller, bench, 1.0)
+    assert cmds[-1].twist_base[0] > 0.1
+
+
+def test_random_garbage_never_produces_a_non_finite_command(controller_factory) -> None:
+    rng = np.random.default_rng(7)
+    controller, bench = controller_factory(
+        ControllerParams(wrench=WrenchParams(payload_mass_kg=0.0))
+    )
+    run(controller, bench, 0.2)
+    specials = np.array([np.nan, np.inf, -np.inf, 1e300, -1e300, 0.0])
+    for _ in range(300):
+        inputs = bench.inputs(with_scan=bool(rng.integers(2)))
+        w = rng.normal(0.0, 50.0, 6)
+        if rng.random() < 0.3:
+            w[rng.integers(6)] = rng.choice(specials)
+        q = bench.q_arm + rng.normal(0.0, 0.3, 6)
+        if rng.random() < 0.2:
+            q[rng.integers(6)] = rng.choice(specials)
+        inputs.wrench.wrench_ft = w
+        inputs.joints.positions_rad = q
+        cmd = controller.step(inputs, float(rng.choice([0.01, 0.0, -1.0, 5.0, np.nan])))
+        assert np.all(np.isfinite(cmd.twist_base))
+        assert np.all(np.isfinite(cmd.joint_velocities_radps))
+        assert np.all(np.isfinite(cmd.joint_positions_target_rad))
+        bench.apply(cmd.twist_base, cmd.joint_velocities_radps, 0.01)
