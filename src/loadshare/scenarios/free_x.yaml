@@ -1,0 +1,10 @@
+description: "Admittance only, free space: a forward pull pulse, then a backward one, on the board (thesis Fig. 7.2)."
+duration_s: 8.0
+robot:
+  start_pose: [0.0, 0.0, 0.0]
+human:
+  model: force_profile
+  frame: robot
+  segments:
+    - {kind: pulse, start_s: 1.0, duration_s: 0.25, force_n: [6.0, 0.0, 0.0]}
+    - {kind: pulse, start_s: 4.5, duration_s: 0.25, force_n: [-6.0, 0.0, 0.0]}

@@ -1,0 +1,10 @@
+description: "Admittance only, free space: a torque pulse about z on the board, then the opposite one (thesis Fig. 7.4)."
+duration_s: 8.0
+robot:
+  start_pose: [0.0, 0.0, 0.0]
+human:
+  model: force_profile
+  frame: robot
+  segments:
+    - {kind: pulse, start_s: 1.0, duration_s: 0.2, torque_nm: [0.0, 0.0, 3.0]}
+    - {kind: pulse, start_s: 4.5, duration_s: 0.2, torque_nm: [0.0, 0.0, -3.0]}

@@ -1,0 +1,352 @@
+"""Run a scenario: the simulator and the controller in a loop, with a recording and metrics.
+
+:func:`run_scenario` steps ``Controller.step`` at its rate (``params.rate_hz``; the control period
+must be an integer multiple of the scenario's physics step) against the :class:`Simulator`. Before
+t = 0 the robot stands still for a moment with the human holding their share of the board; the F/T
+sensor is tared with the mean reading of the last 0.5 s of it (the partner holding still, nobody
+pushing).
+
+The recording and its keys are described in :mod:`loadshare.sim.recording`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from loadshare.controller import Controller
+from loadshare.params import ControllerParams, require_choice, to_dict, write_text_atomic
+from loadshare.sim.human import ForceProfileSpec
+from loadshare.sim.metrics import compute_metrics
+from loadshare.sim.model import check_control_period
+from loadshare.sim.recording import (
+    NON_DETERMINISTIC_KEYS,
+    RECORDING_FILE,
+    Recorder,
+    Recording,
+)
+from loadshare.sim.scenario import Scenario, load_scenario
+from loadshare.sim.simulator import ARM_COMMANDS, Simulator
+from loadshare.sim.world import Region
+
+FloatArray = NDArray[np.float64]
+ProgressCallback = Callable[[float, float], None]
+METRICS_FILE = "metrics.json"
+__all__ = [
+    "METRICS_FILE",
+    "NON_DETERMINISTIC_KEYS",
+    "RECORDING_FILE",
+    "Recording",
+    "Result",
+    "measure_realtime_factor",
+    "run_scenario",
+]
+
+
+@dataclass
+class Result:
+    """The outcome of one run.
+
+    Attributes:
+        scenario: the scenario run.
+        params: the controller parameters used (scenario overrides applied).
+        seed: the noise seed.
+        metrics: SPEC §9 metrics (see :mod:`loadshare.sim.metrics`).
+        recording: every signal at the control rate.
+        interrupted: True when the run stopped early (exception or Ctrl-C).
+        timings: wall time [s] of the loop (``total``) spent in ``controller``, ``simulator`` (of
+            which ``lidar``); ``setup`` is building the model and settling, before the loop.
+    """
+
+    scenario: Scenario
+    params: ControllerParams
+    seed: int
+    metrics: dict[str, Any]
+    recording: Recording
+    interrupted: bool = False
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def save(self, out_dir: str | os.PathLike[str]) -> dict[str, Path]:
+        """Write ``recording.npz`` and ``metrics.json`` into ``out_dir`` (each atomically)."""
+        d = Path(out_dir)
+        d.mkdir(parents=True, exist_ok=True)
+        rec = self.recording.save(d / RECORDING_FILE)
+        met = d / METRICS_FILE
+        write_text_atomic(met, json.dumps(self.metrics, indent=2, allow_nan=False) + "\n")
+        return {"recording": rec, "metrics": met}
+
+
+def _twists(sim: Simulator) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Grasp twists (absolute, relative to the base; base axes), board_end position, velocity."""
+    pose = sim.base_pose_odom()
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    Rt = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    qd = sim.data.qvel[sim.sim.base_dof]
+    v_base = np.array([qd[0], qd[1], 0.0])
+    w_base = np.array([0.0, 0.0, qd[2]])
+    p_grasp, _ = sim.body_pose("grasp")
+    tw = sim.body_velocity_odom("grasp")
+    p_base = np.array([pose[0], pose[1], 0.0])
+    v_rel = tw[:3] - v_base - np.cross(w_base, p_grasp - p_base)
+    w_rel = tw[3:] - w_base
+    p_end, _ = sim.body_pose("board_end")
+    v_end = sim.body_velocity_odom("board_end")[:3]
+    return (
+        np.concatenate([Rt @ tw[:3], Rt @ tw[3:]]),
+        np.concatenate([Rt @ v_rel, Rt @ w_rel]),
+        p_end,
+        v_end,
+    )
+
+
+def _meta(sc: Scenario, params: ControllerParams, seed: int, sim: Simulator) -> dict[str, Any]:
+    sp = sc.sensors
+    T_base_laser = sim.data.xpos[sim.sim.body["laser"]]
+
+    def region(r: Region | None) -> dict[str, list[float]] | None:
+        return None if r is None else {"x_m": list(r.x_m), "y_m": list(r.y_m)}
+
+    human: dict[str, Any] = {"model": sc.human.model, "weight_share": sc.human.weight_share}
+    if isinstance(sc.human, ForceProfileSpec):
+        human["frame"] = sc.human.frame
+    else:
+        human["waypoints_m"] = [list(p) for p in sc.human.waypoints_m]
+    pose = np.asarray(sc.start_pose_odom)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    laser_base = np.array([[c, s], [-s, c]]) @ (T_base_laser[:2] - pose[:2])
+    return {
+        "scenario": sc.name,
+        "description": sc.description,
+        "source": sc.source,
+        "seed": seed,
+        "duration_s": sc.duration_s,
+        "physics_dt_s": sc.physics_dt_s,
+        "control_dt_s": params.dt_s,
+        "controller": params.obstacle.model,
+        "params": to_dict(params),
+        "obstacles": [
+            {
+                "name": o.name,
+                "shape": o.shape,
+                "center_m": list(o.center_m),
+                "yaw_rad": o.yaw_rad,
+                "half_extents_m": list(o.half_extents_m),
+                "velocity_mps": list(o.velocity_mps),
+            }
+            for o in sc.obstacles
+        ],
+        "success_region": region(sc.success_region),
+        "passage_region": region(sc.passage_region),
+        "human": human,
+        "footprint_m": [list(p) for p in params.costmap.footprint_m],
+        "scan": {
+            "angle_min_rad": sp.scan_angle_min_rad,
+            "angle_increment_rad": sp.scan_angle_increment_rad,
+            "range_min_m": sp.scan_range_min_m,
+            "range_max_m": sp.scan_range_max_m,
+            "beams": sp.scan_beams,
+            "laser_xy_base_m": [float(laser_base[0]), float(laser_base[1])],
+        },
+        "start_pose_odom": list(sc.start_pose_odom),
+    }
+
+
+def run_scenario(
+    scenario: Scenario | str | os.PathLike[str],
+    controller_params: ControllerParams | None = None,
+    seed: int = 0,
+    progress: ProgressCallback | None = None,
+    *,
+    out_dir: str | os.PathLike[str] | None = None,
+    record_scans: bool = True,
+    arm_command: str = "velocity",
+) -> Result:
+    """Simulate one scenario with the controller in the loop.
+
+    Args:
+        scenario: a :class:`Scenario`, a built-in name or a path to a scenario file.
+        controller_params: parameters (thesis defaults when None); the scenario's ``controller``
+            overrides are applied on top.
+        seed: seed of the sensor noise (the run is deterministic for a fixed seed).
+        progress: called as ``progress(t_s, duration_s)`` about every 0.5 s of simulated time.
+        out_dir: when given, the result is saved there, also when the run is interrupted
+            (then the exception is re-raised after saving what was recorded).
+        record_scans: keep every LaserScan in the recording.
+        arm_command: how the simulated UR10 follows the commands: ``velocity`` (the streamed joint
+            velocities, as the ROS node sends them by default) or ``position`` (the streamed joint
+            targets); see :mod:`loadshare.sim.simulator`.
+
+    Raises:
+        ParameterError: bad scenario or parameters (nothing is written then), including a control
+            period that is not an integer multiple of the physics step.
+    """
+    sc = load_scenario(scenario)
+    params = sc.controller_params(controller_params)
+    dt = params.dt_s
+    check_control_period(dt, sc.physics_dt_s)
+    require_choice("arm_command", arm_command, ARM_COMMANDS)
+    setup0 = time.perf_counter()
+    controller = Controller(params)
+    rm = controller.robot_model
+    q0 = (
+        np.asarray(sc.arm_configuration_rad)
+        if sc.arm_configuration_rad is not None
+        else rm.nominal_arm_configuration(rm.equilibrium_grasp_pose_base(params.admittance))
+    )
+    rng = np.random.default_rng(seed)
+    sim = Simulator(
+        sc,
+        params.robot,
+        params.limits,
+        arm_configuration_rad=q0,
+        control_dt_s=dt,
+        rng=rng,
+        arm_command=arm_command,
+    )
+    # Tare with the mean reading of the settling phase: a single sample would keep its noise
+    # (one σ) as a bias, which a pull then turns into a steady sideways drift.
+    controller.tare(sim.tare_wrench_ft, sim.tare_arm_positions_rad)
+    n_ticks = max(1, round(sc.duration_s / dt))
+    rec = Recorder(n_ticks, len(sc.obstacles))
+    a = rec.a
+    t_controller = 0.0
+    t_sim = 0.0
+    last_t: float | None = None
+    every = max(1, round(0.5 / dt))
+    interrupted = True
+    wall0 = time.perf_counter()
+    setup_s = wall0 - setup0
+    try:
+        for k in range(n_ticks):
+            inputs = sim.inputs()
+            step_dt = dt if last_t is None else inputs.t_s - last_t
+            last_t = inputs.t_s
+            t0 = time.perf_counter_ns()
+            cmd = controller.step(inputs, step_dt)
+            t1 = time.perf_counter_ns()
+            t_controller += (t1 - t0) * 1e-9
+            sim.set_commands(
+                cmd.twist_base, cmd.joint_positions_target_rad, cmd.joint_velocities_radps
+            )
+            q, qd = sim.arm_state()
+            tw_abs, tw_rel, p_end, v_end = _twists(sim)
+            cb, cbo = sim.clearances_m()
+            hand = sim.hand
+            a["t_s"][k] = inputs.t_s
+            a["base_pose_odom"][k] = sim.base_pose_odom()
+            a["base_twist_base"][k] = sim.base_twist_base()
+            a["base_twist_cmd"][k] = cmd.twist_base
+            a["joint_positions_rad"][k] = q
+            a["joint_velocities_radps"][k] = qd
+            a["joint_targets_rad"][k] = cmd.joint_positions_target_rad
+            a["joint_velocity_cmd_radps"][k] = cmd.joint_velocities_radps
+            a["grasp_position_odom"][k] = sim.body_pose("grasp")[0]
+            a["grasp_twist_base"][k] = tw_abs
+            a["grasp_twist_rel_base"][k] = tw_rel
+            a["board_end_position_odom"][k] = p_end
+            a["board_end_velocity_odom"][k] = v_end
+            a["wrench_ft"][k] = inputs.wrench.wrench_ft
+            sig = cmd.signals
+            a["wrench_ext"][k] = sig.wrench_ext
+            a["wrench_obs"][k] = sig.wrench_obs
+            a["twist_base_virtual"][k] = sig.twist_base_virtual
+            a["twist_ee_virtual"][k] = sig.twist_ee_virtual
+            a["x_error"][k] = sig.x_error
+            a["safety_scale"][k] = sig.safety_scale
+            a["human_force_odom"][k] = hand.effort_force_odom
+            a["human_total_force_odom"][k] = hand.force_odom
+            a["human_torque_odom"][k] = hand.torque_odom
+            a["human_hand_position_odom"][k] = hand.hand_position_odom
+            a["human_body_position_odom"][k] = hand.body_position_odom
+            a["clearance_base_m"][k] = cb
+            a["clearance_board_m"][k] = cbo
+            a["clearance_m"][k] = min(cb, cbo)
+            a["obstacle_positions_odom"][k] = sim.obstacles.positions_m(inputs.t_s)
+            a["control_step_us"][k] = (t1 - t0) * 1e-3
+            rec.status.append(cmd.status.code.value)
+            rec.status_detail.append(str(cmd.status))
+            if record_scans and inputs.scan is not None:
+                rec.scan_t.append(inputs.scan.stamp_s)
+                rec.scan_ranges.append(np.asarray(inputs.scan.ranges_m, dtype=np.float32))
+                rec.scan_pose.append(np.asarray(inputs.odometry.pose_odom, dtype=float))
+            t2 = time.perf_counter_ns()
+            report = sim.step()
+            t_sim += (time.perf_counter_ns() - t2) * 1e-9
+            a["base_twist_limited"][k] = sim.limited_base_command
+            a["contact_count"][k] = report.max_count
+            a["contact_onsets"][k] = report.onsets
+            rec.contact_pairs.append(";".join(sorted(report.pairs)))
+            rec.n = k + 1
+            if progress is not None and (k + 1) % every == 0:
+                progress(float((k + 1) * dt), float(n_ticks * dt))
+        interrupted = False
+    finally:
+        wall = time.perf_counter() - wall0
+        arrays = rec.finish(sc.sensors.scan_beams)
+        meta = _meta(sc, params, seed, sim)
+        meta["interrupted"] = interrupted
+        extra = {
+            "seed": seed,
+            "obstacle_enabled": params.obstacle.enabled,
+            "interrupted": interrupted,
+        }
+        metrics = compute_metrics(
+            arrays, sc, controller=params.obstacle.model, wall_time_s=wall, extra=extra
+        )
+        result = Result(
+            scenario=sc,
+            params=params,
+            seed=seed,
+            metrics=metrics,
+            recording=Recording(arrays, meta),
+            interrupted=interrupted,
+            timings={
+                "controller": t_controller,
+                "simulator": t_sim,
+                "lidar": sim.lidar_time_s,
+                "total": wall,
+                "setup": setup_s,
+            },
+        )
+        if out_dir is not None:
+            result.save(out_dir)
+    return result
+
+
+def measure_realtime_factor(
+    scenario: Scenario | str = "corner",
+    *,
+    duration_s: float | None = None,
+    seed: int = 0,
+) -> dict[str, float]:
+    """Run a scenario and report its real-time factor and where the wall time went.
+
+    Returns:
+        ``sim_realtime_factor`` (simulated / wall time), and the wall-time shares ``controller_s``,
+        ``simulator_s`` (physics, sensors, human), ``lidar_s`` (part of the simulator's),
+        ``recording_s`` (the rest: bookkeeping, clearance, recording), ``total_s``, ``sim_time_s``.
+    """
+    sc = load_scenario(scenario)
+    if duration_s is not None:
+        sc = sc.with_duration(duration_s)
+    r = run_scenario(sc, seed=seed, record_scans=False)
+    t = r.timings
+    sim_time = float(r.metrics["duration_s"])
+    return {
+        "sim_realtime_factor": sim_time / t["total"] if t["total"] > 0 else math.inf,
+        "controller_s": t["controller"],
+        "simulator_s": t["simulator"],
+        "lidar_s": t["lidar"],
+        "recording_s": t["total"] - t["controller"] - t["simulator"],
+        "total_s": t["total"],
+        "sim_time_s": sim_time,
+    }

@@ -1,0 +1,291 @@
+"""Simulated sensors as the real drivers publish them, with noise, rates and injected faults.
+
+- F/T sensor (Robotiq FT 300): the wrench the tool side exerts on the sensor, in ``ft_sensor`` axes,
+  at 100 Hz with Gaussian noise (σ 0.1 N; 0.05, 0.05, 0.03 N·m). MuJoCo's force/torque sensors
+  report the force the parent exerts on the child subtree, so the simulator negates them.
+- LIDAR (Hokuyo UST-10LX): 1081 beams over 270° at 40 Hz by ``mujoco.mj_multiRay`` from the
+  ``laser`` frame. Only geom groups 0 (obstacles) and 1 (the human) are seen: the robot and the
+  board (group 3) are excluded. REP 117 values: no return within ``range_max_m`` → +Inf; a true
+  range below ``range_min_m`` → -Inf; otherwise the true range plus N(0, σ) clipped into [range_min,
+  range_max).
+- Odometry (Ridgeback driver): pose of ``base_link`` in ``odom`` and twist in ``base_link`` at 50
+  Hz, taken from the planar joints (no wheel slip, so no drift; optional Gaussian noise).
+- Joint states (UR driver): the six arm joints at 125 Hz (optional Gaussian noise).
+
+Faults are time windows per sensor: ``dropout`` (samples are lost), ``nan`` (every value NaN),
+``spike`` (``magnitude`` added to every value) and ``delay`` (delivered ``delay_s`` late, stamped
+with the measurement time). A :class:`SensorChannel` applies them between sampling and delivery.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Generic, TypeVar, cast
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from loadshare.errors import ParameterError
+from loadshare.io_types import JointStateInput, OdometryInput, ScanInput, WrenchInput
+from loadshare.params import Vec3, require_choice, require_scalar, require_vector
+from loadshare.sim.schema import key, non_negative, positive, require_mapping
+
+FloatArray = NDArray[np.float64]
+
+SENSOR_NAMES = ("wrench", "scan", "odometry", "joints")
+FAULT_KINDS = ("dropout", "nan", "spike", "delay")
+LIDAR_GEOMGROUP = np.array([1, 1, 0, 0, 0, 0], dtype=np.uint8)  # obstacles (0) and the human (1)
+
+
+def _set(obj: object, name: str, value: object) -> None:
+    object.__setattr__(obj, name, value)
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """Rates and noise of the simulated sensors (SPEC §4 datasheets)."""
+
+    ft_rate_hz: float = 100.0  # [Hz] FT 300
+    ft_noise_force_n: float = 0.1  # [N] σ per force axis
+    ft_noise_torque_nm: Vec3 = (0.05, 0.05, 0.03)  # [N·m] σ of mx, my, mz
+    scan_rate_hz: float = 40.0  # [Hz] UST-10LX
+    scan_beams: int = 1081  # [-]
+    scan_fov_rad: float = 1.5 * math.pi  # [rad] 270°
+    scan_range_min_m: float = 0.06  # [m]
+    scan_range_max_m: float = 10.0  # [m]
+    scan_noise_m: float = 0.04  # [m] σ of the range
+    odom_rate_hz: float = 50.0  # [Hz] Ridgeback odometry
+    odom_noise_position_m: float = 0.0  # [m] σ of x, y (0: ideal wheel odometry)
+    odom_noise_yaw_rad: float = 0.0  # [rad] σ of yaw
+    odom_noise_twist: float = 0.0  # [m/s, rad/s] σ of each twist component
+    joint_rate_hz: float = 125.0  # [Hz] UR CB3 driver
+    joint_noise_position_rad: float = 0.0  # [rad] σ
+    joint_noise_velocity_radps: float = 0.0  # [rad/s] σ
+
+    def __post_init__(self) -> None:
+        for name in (
+            "ft_rate_hz",
+            "scan_rate_hz",
+            "odom_rate_hz",
+            "joint_rate_hz",
+            "scan_fov_rad",
+            "scan_range_max_m",
+        ):
+            _set(
+                self,
+                name,
+                require_scalar(name, getattr(self, name), min_value=0.0, strict_min=True),
+            )
+        for name in (
+            "ft_noise_force_n",
+            "scan_noise_m",
+            "odom_noise_position_m",
+            "odom_noise_yaw_rad",
+            "odom_noise_twist",
+            "joint_noise_position_rad",
+            "joint_noise_velocity_radps",
+            "scan_range_min_m",
+        ):
+            _set(self, name, require_scalar(name, getattr(self, name), min_value=0.0))
+        _set(
+            self,
+            "ft_noise_torque_nm",
+            require_vector("ft_noise_torque_nm", self.ft_noise_torque_nm, 3, min_value=0.0),
+        )
+        if (
+            isinstance(self.scan_beams, bool)
+            or not isinstance(self.scan_beams, int)
+            or self.scan_beams < 2
+        ):
+            raise ParameterError("scan_beams", self.scan_beams, "must be an integer >= 2")
+        if self.scan_range_min_m >= self.scan_range_max_m:
+            raise ParameterError(
+                "scan_range_min_m", self.scan_range_min_m, "must be < scan_range_max_m"
+            )
+
+    @property
+    def scan_angle_min_rad(self) -> float:
+        """Angle of the first beam in the ``laser`` frame [rad]."""
+        return -0.5 * self.scan_fov_rad
+
+    @property
+    def scan_angle_increment_rad(self) -> float:
+        """Angle between beams [rad]."""
+        return self.scan_fov_rad / (self.scan_beams - 1)
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """A fault window on one sensor stream.
+
+    Attributes:
+        sensor: ``wrench``, ``scan``, ``odometry`` or ``joints``.
+        kind: ``dropout``, ``nan``, ``spike`` or ``delay``.
+        start_s, end_s: the window [s) on the measurement time.
+        magnitude: value added to every reading (``spike``).
+        delay_s: extra latency [s] (``delay``).
+    """
+
+    sensor: str
+    kind: str
+    start_s: float
+    end_s: float
+    magnitude: float = 0.0
+    delay_s: float = 0.0
+
+    def active(self, t_s: float) -> bool:
+        """Whether the window covers measurement time ``t_s``."""
+        return self.start_s <= t_s < self.end_s
+
+    @classmethod
+    def from_mapping(cls, data: object, prefix: str) -> FaultSpec:
+        """Parse ``{sensor, kind, start_s, end_s, magnitude?, delay_s?}``."""
+        kind_value = data.get("kind") if isinstance(data, Mapping) else None
+        kind = require_choice(key(prefix, "kind"), kind_value, FAULT_KINDS)
+        extra = {"spike": ("magnitude",), "delay": ("delay_s",)}.get(kind, ())
+        d = require_mapping(prefix, data, required=("sensor", "kind", "start_s", "end_s", *extra))
+        start = non_negative(key(prefix, "start_s"), d["start_s"])
+        end = require_scalar(key(prefix, "end_s"), d["end_s"], min_value=start, strict_min=True)
+        return cls(
+            sensor=require_choice(key(prefix, "sensor"), d["sensor"], SENSOR_NAMES),
+            kind=kind,
+            start_s=start,
+            end_s=end,
+            magnitude=require_scalar(key(prefix, "magnitude"), d.get("magnitude", 0.0)),
+            delay_s=positive(key(prefix, "delay_s"), d["delay_s"]) if kind == "delay" else 0.0,
+        )
+
+
+M = TypeVar("M", WrenchInput, ScanInput, OdometryInput, JointStateInput)
+Message = WrenchInput | ScanInput | OdometryInput | JointStateInput
+
+
+def _map_values(msg: Message, f: Callable[[FloatArray], FloatArray]) -> Message:
+    """The same message with ``f`` applied to each of its value arrays."""
+    if isinstance(msg, WrenchInput):
+        return dataclasses.replace(msg, wrench_ft=f(msg.wrench_ft))
+    if isinstance(msg, ScanInput):
+        return dataclasses.replace(msg, ranges_m=f(msg.ranges_m))
+    if isinstance(msg, OdometryInput):
+        return dataclasses.replace(msg, pose_odom=f(msg.pose_odom), twist_base=f(msg.twist_base))
+    return dataclasses.replace(
+        msg, positions_rad=f(msg.positions_rad), velocities_radps=f(msg.velocities_radps)
+    )
+
+
+def _nan_like(a: FloatArray) -> FloatArray:
+    return np.full_like(a, np.nan)
+
+
+class SensorChannel(Generic[M]):
+    """Between a sensor and the controller: applies fault windows and delivers with latency."""
+
+    def __init__(self, name: str, faults: Sequence[FaultSpec] = ()) -> None:
+        self.name = name
+        self.faults = tuple(f for f in faults if f.sensor == name)
+        self._queue: list[tuple[float, int, M]] = []
+        self._count = 0
+        self.latest: M | None = None
+
+    def push(self, msg: M, t_meas_s: float) -> None:
+        """Hand over one sample measured at ``t_meas_s`` (it may be lost, corrupted or delayed)."""
+        delay = 0.0
+        for f in self.faults:
+            if not f.active(t_meas_s):
+                continue
+            if f.kind == "dropout":
+                return
+            if f.kind == "nan":
+                msg = cast(M, _map_values(msg, _nan_like))
+            elif f.kind == "spike":
+                msg = cast(M, _map_values(msg, functools.partial(np.add, f.magnitude)))
+            else:
+                delay += f.delay_s
+        self._queue.append((t_meas_s + delay, self._count, msg))
+        self._count += 1
+
+    def poll(self, t_now_s: float) -> bool:
+        """Deliver every sample due by ``t_now_s``; True when at least one arrived."""
+        if not self._queue:
+            return False
+        due = [q for q in self._queue if q[0] <= t_now_s + 1e-12]
+        if not due:
+            return False
+        self._queue = [q for q in self._queue if q[0] > t_now_s + 1e-12]
+        self.latest = max(due, key=lambda q: (q[0], q[1]))[2]
+        return True
+
+
+def ft_noise_sigma(params: SensorParams) -> FloatArray:
+    """(6,) noise σ of the F/T channels [N, N·m]."""
+    return np.array([params.ft_noise_force_n] * 3 + list(params.ft_noise_torque_nm))
+
+
+class Lidar:
+    """A planar LIDAR by ray casting from the ``laser`` body of a compiled model."""
+
+    def __init__(self, model: mujoco.MjModel, laser_body_id: int, params: SensorParams) -> None:
+        self.model = model
+        self.body_id = laser_body_id
+        self.params = params
+        n = params.scan_beams
+        angles = params.scan_angle_min_rad + params.scan_angle_increment_rad * np.arange(n)
+        self._dirs_laser = np.stack([np.cos(angles), np.sin(angles), np.zeros(n)], axis=1)
+        self._geomid = np.zeros(n, dtype=np.int32)
+        self._dist = np.zeros(n)
+
+    def true_ranges(self, data: mujoco.MjData) -> FloatArray:
+        """(n,) exact distances to the first visible geom, -1 where nothing is within range [m]."""
+        R = data.xmat[self.body_id].reshape(3, 3)
+        vec = np.ascontiguousarray((self._dirs_laser @ R.T).ravel())
+        mujoco.mj_multiRay(
+            self.model,
+            data,
+            data.xpos[self.body_id],
+            vec,
+            LIDAR_GEOMGROUP,
+            1,
+            -1,
+            self._geomid,
+            self._dist,
+            None,
+            self.params.scan_beams,
+            self.params.scan_range_max_m,
+        )
+        return self._dist.copy()
+
+    def measure(self, data: mujoco.MjData, rng: np.random.Generator, stamp_s: float) -> ScanInput:
+        """One LaserScan with noise and REP 117 values."""
+        p = self.params
+        true = self.true_ranges(data)
+        noisy = (
+            true + rng.normal(0.0, p.scan_noise_m, true.shape)
+            if p.scan_noise_m > 0
+            else true.copy()
+        )
+        ranges = np.clip(noisy, p.scan_range_min_m, np.nextafter(p.scan_range_max_m, 0.0))
+        ranges[(true < 0.0) | (true >= p.scan_range_max_m)] = np.inf
+        ranges[(true >= 0.0) & (true < p.scan_range_min_m)] = -np.inf
+        return ScanInput(
+            ranges_m=ranges,
+            angle_min_rad=p.scan_angle_min_rad,
+            angle_increment_rad=p.scan_angle_increment_rad,
+            range_min_m=p.scan_range_min_m,
+            range_max_m=p.scan_range_max_m,
+            stamp_s=stamp_s,
+            frame="laser",
+        )
+
+
+def parse_faults(data: object, prefix: str = "faults") -> tuple[FaultSpec, ...]:
+    """Parse the optional ``faults`` list of a scenario."""
+    if data is None:
+        return ()
+    if isinstance(data, (str, bytes, Mapping)) or not isinstance(data, Sequence):
+        raise ParameterError(prefix, data, "must be a list of fault windows")
+    return tuple(FaultSpec.from_mapping(f, f"{prefix}[{i}]") for i, f in enumerate(data))
