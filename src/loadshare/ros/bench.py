@@ -1,0 +1,287 @@
+"""ROS benchmark: WrenchStamped → cmd_vel latency on loopback; the loop's achieved rate and jitter.
+
+:func:`ros_latency` starts a private master and, one after the other, three ``loadshare_node``
+processes on the wall clock (no /clock): ``trigger: wrench`` at 100 Hz (the FT sensor clocks the
+loop), ``trigger: timer`` at 100 Hz and at 500 Hz. A driver process (this module run as
+``python -m loadshare.ros.bench --driver``) plays a robot standing still: FT wrench at 100 Hz,
+joint states and odometry at 100 Hz, a 1081-beam scan at 33 Hz, all stamped with the wall clock.
+It reports, per run:
+
+- latency: for every cmd_vel, its arrival time minus the publish time of the newest wrench before it
+  (with ``trigger: wrench`` that is transport + one controller cycle + transport; with a timer it
+  adds the wait for the next tick, up to a period);
+- rate and jitter: from the cmd_vel inter-arrival times at the subscriber, and the node's own loop
+  statistics from its status topic.
+
+Numbers are printed by ``loadshare bench``, never asserted. The calling process imports no rospy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from loadshare.ros.master import RosError, RosMaster, start_process, stop_process
+
+
+def _percentiles_ms(values_s: list[float]) -> tuple[float | None, float | None]:
+    if not values_s:
+        return None, None
+    a = 1e3 * np.asarray(values_s)
+    return float(np.percentile(a, 50)), float(np.percentile(a, 99))
+
+
+def ros_latency(
+    duration_s: float = 4.0,
+    *,
+    rates_hz: tuple[float, ...] = (100.0, 500.0),
+    timeout_s: float = 120.0,
+) -> dict[str, Any]:
+    """Measure the ROS adapter on loopback (see the module docstring).
+
+    Args:
+        duration_s: measuring time per run [s] (after the node is connected and warmed up).
+        rates_hz: loop rates of the ``trigger: timer`` runs.
+        timeout_s: wall-clock limit per run [s].
+
+    Returns:
+        ``ros_latency_ms_p50``/``_p99`` (wrench-triggered loop),
+        ``ros_latency_timer_ms_p50``/``_p99``
+        (100 Hz timer), and per timer rate R: ``ros_loop_rate_hz_R``, ``ros_loop_jitter_ms_R``
+        (std of the cmd_vel period at the subscriber), ``ros_loop_period_max_ms_R``,
+        ``ros_node_step_ms_p99_R``, ``ros_node_overruns_R``.
+    """
+    runs: list[tuple[str, float, str]] = [("wrench", 100.0, "trigger")]
+    runs += [("timer", float(r), f"timer_{r:g}") for r in rates_hz]
+    out: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory(prefix="loadshare-ros-bench-") as tmp:
+        run_dir = Path(tmp)
+        master = RosMaster(run_dir).start()
+        try:
+            for trigger, rate, label in runs:
+                res = _measure(master, run_dir / label, trigger, rate, duration_s, timeout_s)
+                if trigger == "wrench":
+                    out["ros_latency_ms_p50"], out["ros_latency_ms_p99"] = (
+                        res["latency_ms_p50"],
+                        res["latency_ms_p99"],
+                    )
+                    continue
+                r = f"{rate:g}"
+                if rate == 100.0:
+                    out["ros_latency_timer_ms_p50"] = res["latency_ms_p50"]
+                    out["ros_latency_timer_ms_p99"] = res["latency_ms_p99"]
+                out[f"ros_loop_rate_hz_{r}"] = res["rate_hz"]
+                out[f"ros_loop_jitter_ms_{r}"] = res["period_jitter_ms"]
+                out[f"ros_loop_period_max_ms_{r}"] = res["period_max_ms"]
+                out[f"ros_node_step_ms_p99_{r}"] = res["node"].get("step_ms_p99")
+                out[f"ros_node_overruns_{r}"] = res["node"].get("overruns")
+        finally:
+            master.stop()
+    return out
+
+
+def _measure(
+    master: RosMaster,
+    run_dir: Path,
+    trigger: str,
+    rate_hz: float,
+    duration_s: float,
+    timeout_s: float,
+) -> dict[str, Any]:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    cfg = run_dir / "node.yaml"
+    cfg.write_text(
+        yaml.safe_dump({"rate_hz": rate_hz, "ros": {"trigger": trigger, "costmap_rate_hz": 1.0}})
+    )
+    node_name = f"ls_bench_{trigger}_{rate_hz:g}"
+    node = start_process(
+        [
+            sys.executable,
+            "-m",
+            "loadshare.ros.controller_node",
+            "--config",
+            str(cfg),
+            f"__name:={node_name}",
+        ],
+        master.env,
+        run_dir / "node.log",
+    )
+    try:
+        driver = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "loadshare.ros.bench",
+                "--driver",
+                "--node",
+                f"/{node_name}",
+                "--duration-s",
+                str(duration_s),
+            ],
+            env=master.env,
+            capture_output=True,
+            text=True,
+            timeout=timeout_s,
+            check=False,
+        )
+    except subprocess.TimeoutExpired:
+        raise RosError(f"ROS benchmark driver ({trigger}, {rate_hz:g} Hz) timed out") from None
+    finally:
+        stop_process(node)
+    if driver.returncode != 0:
+        raise RosError(f"ROS benchmark driver failed: {driver.stderr.strip().splitlines()[-1:]}")
+    result: dict[str, Any] = json.loads(driver.stdout.strip().splitlines()[-1])
+    return result
+
+
+# ------------------------------------------------------------------------------------------ driver
+def _driver(node: str, duration_s: float) -> dict[str, Any]:
+    """The measuring side (runs in its own process, a rospy node)."""
+    import rospy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import Twist
+
+    from loadshare.io_types import JointStateInput, OdometryInput, ScanInput, WrenchInput
+    from loadshare.kinematics import RobotModel
+    from loadshare.params import ControllerParams
+    from loadshare.ros import convert
+    from loadshare.ros.config import load_node_config
+    from loadshare.ros.lockstep import LockstepDriver, resolve_node_topic
+    from loadshare.ros.status import status_values
+    from loadshare.synthetic import SyntheticBench
+
+    rospy.init_node("loadshare_bench_driver", anonymous=True, disable_signals=True)
+    cfg = load_node_config()
+    drv = LockstepDriver(cfg, controller_node=node, acknowledged=False)
+    model = RobotModel()
+    q0 = model.nominal_arm_configuration(
+        model.equilibrium_grasp_pose_base(ControllerParams().admittance)
+    )
+    bench = SyntheticBench(model=model, q_arm=np.asarray(q0, dtype=float))
+    wrench_ft, scan0 = bench.wrench_reading(), bench.scan()
+    lock = threading.Lock()
+    last_wrench_wall = [float("nan")]
+    arrivals: list[float] = []
+    latencies: list[float] = []
+    node_status: dict[str, str] = {}
+    measuring = threading.Event()
+
+    def on_cmd(_msg: Twist) -> None:
+        now = time.perf_counter()
+        with lock:
+            if measuring.is_set():
+                arrivals.append(now)
+                if np.isfinite(last_wrench_wall[0]):
+                    latencies.append(now - last_wrench_wall[0])
+
+    def on_status(msg: DiagnosticArray) -> None:
+        with lock:
+            node_status.update(status_values(msg))
+
+    subs = [
+        rospy.Subscriber(cfg.ros.topics.cmd_vel, Twist, on_cmd, queue_size=1000, tcp_nodelay=True),
+        rospy.Subscriber(
+            resolve_node_topic(cfg.ros.topics.status, node),
+            DiagnosticArray,
+            on_status,
+            queue_size=10,
+            tcp_nodelay=True,
+        ),
+    ]
+    deadline = time.monotonic() + 60.0
+    while not all(p.get_num_connections() > 0 for n, p in drv.pubs.items() if n != "clock") or any(
+        s.get_num_connections() == 0 for s in subs
+    ):
+        if time.monotonic() > deadline:
+            raise RosError(f"controller {node} did not connect")
+        time.sleep(0.02)
+    period = 0.01
+    k = 0
+    t_start = time.perf_counter()
+    warmup_s = 1.0
+    next_s = t_start
+    while time.perf_counter() - t_start < warmup_s + duration_s:
+        next_s += period
+        time.sleep(max(0.0, next_s - time.perf_counter()))
+        if time.perf_counter() - t_start >= warmup_s:
+            measuring.set()
+        stamp = rospy.get_rostime().to_sec()
+        drv.publish_joints(JointStateInput(bench.q_arm, np.zeros(6), stamp))
+        if k % 2 == 0:
+            drv.publish_odometry(OdometryInput(bench.pose_odom, np.zeros(3), stamp))
+        if k % 3 == 0:
+            drv.publish_scan(
+                ScanInput(
+                    scan0.ranges_m,
+                    scan0.angle_min_rad,
+                    scan0.angle_increment_rad,
+                    scan0.range_min_m,
+                    scan0.range_max_m,
+                    stamp,
+                )
+            )
+        with lock:
+            last_wrench_wall[0] = time.perf_counter()
+        drv.pubs["wrench"].publish(
+            convert.wrench_input_to_msg(WrenchInput(wrench_ft, stamp), "ft_sensor")
+        )
+        k += 1
+    measuring.clear()
+    time.sleep(0.1)
+    with lock:
+        periods = np.diff(np.asarray(arrivals))
+        lat50, lat99 = _percentiles_ms(latencies)
+        status = dict(node_status)
+    node_stats: dict[str, Any] = {
+        key: float(status[key])
+        for key in (
+            "rate_hz",
+            "period_jitter_ms",
+            "step_ms_p50",
+            "step_ms_p99",
+            "step_ms_max",
+            "overruns",
+        )
+        if key in status
+    }
+    node_stats["code"] = status.get("code", "")
+    rospy.signal_shutdown("benchmark done")
+    return {
+        "latency_ms_p50": lat50,
+        "latency_ms_p99": lat99,
+        "n_cmd_vel": len(arrivals),
+        "rate_hz": float(1.0 / periods.mean()) if periods.size else None,
+        "period_jitter_ms": float(1e3 * periods.std()) if periods.size else None,
+        "period_max_ms": float(1e3 * periods.max()) if periods.size else None,
+        "node": node_stats,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m loadshare.ros.bench``: the benchmark (``--driver``: one run's measuring side)."""
+    p = argparse.ArgumentParser(
+        prog="python -m loadshare.ros.bench", description=__doc__.splitlines()[0]
+    )
+    p.add_argument("--driver", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--node", default="/loadshare_node", help=argparse.SUPPRESS)
+    p.add_argument("--duration-s", type=float, default=4.0, help="measuring time per run [s]")
+    args = p.parse_args(argv)
+    if args.driver:
+        print(json.dumps(_driver(args.node, args.duration_s)))
+    else:
+        print(json.dumps(ros_latency(args.duration_s), indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,523 @@
+"""``loadshare_node``: the loadshare controller as a ROS 1 node (thesis Fig. 6.1, Table 6.1).
+
+A thin adapter around :class:`loadshare.controller.Controller`: subscribers convert the drivers'
+messages and keep the newest of each by header stamp (:mod:`loadshare.ros.input_slots`); a loop
+calls ``Controller.step`` at ``rate_hz`` on the ROS clock (``/clock`` ticks when ``use_sim_time``
+is set) and publishes the base twist, the arm command (joint velocities and/or a streamed
+trajectory point), F_ext, F_obs, the costmap and a status every cycle. Any fault (stale, invalid,
+future-stamped or missing input, FT saturation, disabled) publishes zero base and arm velocities in
+the same cycle and holds the arm at its last measured position; the status names the fault.
+Services: ``~tare``, ``~reset`` (std_srvs/Trigger) and ``~enable`` (std_srvs/SetBool).
+
+Run: ``python -m loadshare.ros.controller_node --config thing.yaml [from:=to ...]``
+(console script ``loadshare_node`` = ``loadshare.ros.controller_node:main``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+import threading
+import time
+from collections.abc import Sequence
+
+import numpy as np
+import rospy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist, WrenchStamped
+from nav_msgs.msg import OccupancyGrid, Odometry
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState, LaserScan
+from std_msgs.msg import Float64MultiArray, Header
+from std_srvs.srv import (
+    SetBool,
+    SetBoolRequest,
+    SetBoolResponse,
+    Trigger,
+    TriggerRequest,
+    TriggerResponse,
+)
+from trajectory_msgs.msg import JointTrajectory
+
+from loadshare.controller import Controller
+from loadshare.errors import InputError, LoadshareError
+from loadshare.io_types import (
+    ControllerCommands,
+    ControllerInputs,
+    ControllerSignals,
+    ScanInput,
+    Status,
+    StatusCode,
+)
+from loadshare.ros import convert
+from loadshare.ros.config import NodeConfig, load_node_config, sends_velocity
+from loadshare.ros.control_msgs import follow_joint_trajectory_classes
+from loadshare.ros.input_slots import InputSlot
+from loadshare.ros.loop_timing import LoopTiming
+from loadshare.ros.node_inputs import NodeInputs, Reading
+from loadshare.ros.status import NodeFault, merge_status, status_to_msg
+from loadshare.ros.tare import TareRequests
+
+
+class ControllerNode:
+    """The controller node; :meth:`start` after ``rospy.init_node``, then :meth:`spin`.
+
+    Args:
+        config: controller parameters and the ROS section.
+        controller: a prebuilt controller (built from ``config.controller`` when omitted).
+    """
+
+    def __init__(self, config: NodeConfig, controller: Controller | None = None) -> None:
+        self.config = config
+        self.controller = controller if controller is not None else Controller(config.controller)
+        self.period_s = config.controller.dt_s
+        self.inputs = NodeInputs(
+            config.controller.watchdog.future_tolerance_s,
+            rear_scan=bool(config.ros.topics.rear_scan),
+        )
+        self.tare_requests = TareRequests(config.ros.tare_window_s)
+        self.timing = LoopTiming(self.period_s)
+        # The controller is not thread-safe: the loop and the service callbacks share it.
+        self._lock = threading.Lock()
+        self._clock_cond = threading.Condition()
+        self._clock_s: float | None = None
+        self._wrench_event = threading.Event()
+        self._last_t_s: float | None = None
+        self._last_costmap_t_s = -math.inf
+        self._last_diag_t_s = -math.inf
+        self._pubs: dict[str, rospy.Publisher] = {}
+        self._subs: list[rospy.Subscriber] = []
+        self._services: list[rospy.Service] = []
+        self.use_sim_time = False
+        self.n_ignored_joint_states = 0
+        self._goal_cls: type = object
+        self._receipts: rospy.Publisher | None = None
+        self._n_goals = 0
+
+    # ------------------------------------------------------------------ wiring
+    def start(self) -> None:
+        """Create publishers, subscribers and services (call after ``rospy.init_node``)."""
+        topics, ros = self.config.ros.topics, self.config.ros
+        self.use_sim_time = bool(rospy.get_param("/use_sim_time", False))
+        pub = self._pubs
+        pub["cmd_vel"] = rospy.Publisher(topics.cmd_vel, Twist, queue_size=10, tcp_nodelay=True)
+        if sends_velocity(ros.arm_command):
+            pub["arm_velocity"] = rospy.Publisher(
+                topics.arm_velocity, Float64MultiArray, queue_size=10, tcp_nodelay=True
+            )
+        if ros.arm_command in ("position", "both"):
+            pub["arm_trajectory"] = rospy.Publisher(
+                topics.arm_trajectory, JointTrajectory, queue_size=10, tcp_nodelay=True
+            )
+        if ros.arm_command == "action":
+            goal_cls = follow_joint_trajectory_classes()["FollowJointTrajectoryActionGoal"]
+            self._goal_cls = goal_cls
+            pub["arm_action"] = rospy.Publisher(
+                topics.arm_action.rstrip("/") + "/goal", goal_cls, queue_size=10, tcp_nodelay=True
+            )
+        pub["f_ext"] = rospy.Publisher(topics.f_ext, WrenchStamped, queue_size=10)
+        pub["f_obs"] = rospy.Publisher(topics.f_obs, WrenchStamped, queue_size=10)
+        pub["costmap"] = rospy.Publisher(topics.costmap, OccupancyGrid, queue_size=1, latch=True)
+        pub["status"] = rospy.Publisher(
+            topics.status, DiagnosticArray, queue_size=50, tcp_nodelay=True
+        )
+        pub["diagnostics"] = rospy.Publisher(topics.diagnostics, DiagnosticArray, queue_size=10)
+        if self.use_sim_time:
+            self._receipts = rospy.Publisher(
+                topics.received, Header, queue_size=200, tcp_nodelay=True
+            )
+        sub = self._subs
+        sub.append(
+            rospy.Subscriber(
+                topics.wrench, WrenchStamped, self._on_wrench, queue_size=50, tcp_nodelay=True
+            )
+        )
+        sub.append(
+            rospy.Subscriber(
+                topics.scan,
+                LaserScan,
+                self._on_scan,
+                callback_args=(self.inputs.scan, "laser"),
+                queue_size=5,
+                tcp_nodelay=True,
+            )
+        )
+        if topics.rear_scan:
+            sub.append(
+                rospy.Subscriber(
+                    topics.rear_scan,
+                    LaserScan,
+                    self._on_scan,
+                    callback_args=(self.inputs.rear_scan, "rear_laser"),
+                    queue_size=5,
+                    tcp_nodelay=True,
+                )
+            )
+        sub.append(
+            rospy.Subscriber(
+                topics.odometry, Odometry, self._on_odometry, queue_size=50, tcp_nodelay=True
+            )
+        )
+        sub.append(
+            rospy.Subscriber(
+                topics.joint_states, JointState, self._on_joints, queue_size=50, tcp_nodelay=True
+            )
+        )
+        sub.append(
+            rospy.Subscriber(topics.tare_wrench, WrenchStamped, self._on_tare_wrench, queue_size=5)
+        )
+        if self.use_sim_time:
+            sub.append(
+                rospy.Subscriber("/clock", Clock, self._on_clock, queue_size=10, tcp_nodelay=True)
+            )
+        self._services = [
+            rospy.Service("~tare", Trigger, self._srv_tare),
+            rospy.Service("~reset", Trigger, self._srv_reset),
+            rospy.Service("~enable", SetBool, self._srv_enable),
+        ]
+
+    def shutdown(self) -> None:
+        """Unregister everything (the process may keep running, e.g. in tests)."""
+        for s in self._subs:
+            s.unregister()
+        for srv in self._services:
+            srv.shutdown("loadshare_node shutting down")
+        for p in self._pubs.values():
+            p.unregister()
+        with self._clock_cond:
+            self._clock_cond.notify_all()
+
+    # ------------------------------------------------------------------ subscriber callbacks
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        wrench = convert.wrench_from_msg(msg)
+        self.inputs.wrench.put(wrench)
+        self.tare_requests.record(wrench.stamp_s, wrench.wrench_ft)
+        self._wrench_event.set()
+        self._receipt("wrench", msg.header)
+
+    def _on_scan(self, msg: LaserScan, args: tuple[InputSlot[ScanInput], str]) -> None:
+        slot, frame = args
+        try:
+            slot.put(convert.scan_from_msg(msg, frame))
+        except InputError as exc:
+            slot.put_error(convert.stamp_to_s(msg.header.stamp), str(exc))
+        self._receipt(slot.name, msg.header)
+
+    def _on_odometry(self, msg: Odometry) -> None:
+        self.inputs.odometry.put(convert.odometry_from_msg(msg))
+        self._receipt("odometry", msg.header)
+
+    def _on_joints(self, msg: JointState) -> None:
+        try:
+            joints = convert.joints_from_msg(msg, self.config.ros.joint_names)
+        except InputError as exc:
+            self.inputs.joints.put_error(convert.stamp_to_s(msg.header.stamp), str(exc))
+            joints = None
+        else:
+            if joints is None:
+                self.n_ignored_joint_states += 1
+            else:
+                self.inputs.joints.put(joints)
+        self._receipt("joints", msg.header)
+
+    def _receipt(self, name: str, header: Header) -> None:
+        """With a simulated clock: tell a lock-step simulator this message is in (lockstep)."""
+        if self._receipts is not None:
+            self._receipts.publish(Header(stamp=header.stamp, frame_id=name))
+
+    def _on_clock(self, msg: Clock) -> None:
+        with self._clock_cond:
+            self._clock_s = convert.stamp_to_s(msg.clock)
+            self._clock_cond.notify_all()
+
+    def _srv_tare(self, _req: TriggerRequest) -> TriggerResponse:
+        n = self.tare_requests.request_mean()
+        if n == 0:
+            with self._lock:
+                self.controller.tare()
+            return TriggerResponse(success=True, message="F/T bias is taken from the next reading")
+        return TriggerResponse(success=True, message=f"F/T bias is the mean of {n} readings")
+
+    def _on_tare_wrench(self, msg: WrenchStamped) -> None:
+        """Tare with a given reading (the mean of a zeroing phase taken elsewhere)."""
+        self.tare_requests.request(convert.wrench_from_msg(msg).wrench_ft)
+        self._receipt("tare", msg.header)
+
+    def _srv_reset(self, _req: TriggerRequest) -> TriggerResponse:
+        with self._lock:
+            self.controller.reset()
+        return TriggerResponse(success=True, message="virtual state, filters and costmap reset")
+
+    def _srv_enable(self, req: SetBoolRequest) -> SetBoolResponse:
+        with self._lock:
+            self.controller.enable(bool(req.data))
+        return SetBoolResponse(
+            success=True, message="enabled" if req.data else "disabled: commanding zero"
+        )
+
+    # ------------------------------------------------------------------ the loop
+    def spin(self) -> None:
+        """Run the control loop until ROS shuts down."""
+        if self.use_sim_time:
+            self._spin_sim_time()
+        else:
+            self._spin_wall_time()
+
+    def _spin_sim_time(self) -> None:
+        """Step once per control period of ``/clock`` (lock-step with a simulator that waits)."""
+        t0: float | None = None
+        next_tick = -math.inf
+        while not rospy.is_shutdown():
+            with self._clock_cond:
+                c = self._clock_s
+                moved_back = c is not None and self._last_t_s is not None and c < self._last_t_s
+                if c is None or (c < next_tick - 1e-6 and not moved_back):
+                    self._clock_cond.wait(0.1)
+                    continue
+                t = c
+            if moved_back:
+                rospy.logwarn(
+                    "loadshare_node: ROS time moved back from %.3f to %.3f s: resetting",
+                    self._last_t_s,
+                    t,
+                )
+                self._restart_clock()
+                t0 = None
+            if t0 is None:
+                t0 = t
+            self.cycle(t)
+            k = math.floor((t - t0) / self.period_s + 1e-6)
+            next_tick = t0 + (k + 1) * self.period_s
+
+    def _spin_wall_time(self) -> None:
+        """Step at ``rate_hz`` on the wall clock, or on each wrench with a 1.5-period watchdog."""
+        by_wrench = self.config.ros.trigger == "wrench"
+        next_s = time.monotonic() + self.period_s
+        while not rospy.is_shutdown():
+            if by_wrench:
+                deadline = time.monotonic() + 1.5 * self.period_s
+                while not rospy.is_shutdown() and not self._wrench_event.wait(
+                    max(0.0, deadline - time.monotonic())
+                ):
+                    if time.monotonic() >= deadline:
+                        break
+                self._wrench_event.clear()
+            else:
+                delay = next_s - time.monotonic()
+                if delay > 0.0:
+                    time.sleep(delay)
+                next_s += self.period_s
+                if (
+                    next_s < time.monotonic() - self.period_s
+                ):  # fell more than a period behind: realign
+                    next_s = time.monotonic() + self.period_s
+            if rospy.is_shutdown():
+                break
+            t = rospy.get_rostime().to_sec()
+            if self._last_t_s is not None and t < self._last_t_s:
+                self._restart_clock()
+            self.cycle(t)
+
+    def _restart_clock(self) -> None:
+        self.inputs.clear()
+        with self._lock:
+            self.controller.reset()
+        self._last_t_s = None
+        self._last_costmap_t_s = self._last_diag_t_s = -math.inf
+
+    # ------------------------------------------------------------------ one cycle
+    def cycle(self, t_s: float) -> tuple[ControllerCommands, Status]:
+        """One control cycle at ROS time ``t_s``: gather, step, publish (bad data never raises)."""
+        wall0 = time.perf_counter()
+        inputs, node_faults, readings = self.inputs.gather(t_s)
+        dt_s = self.period_s if self._last_t_s is None else t_s - self._last_t_s
+        self._last_t_s = t_s
+        try:
+            with self._lock:
+                measured = self.inputs.joints.latest()  # the arm pose of this cycle
+                refused = self.tare_requests.apply(
+                    self.controller, None if measured is None else measured.positions_rad
+                )
+                if refused is not None:
+                    node_faults.append(NodeFault(StatusCode.INVALID_INPUT, "wrench", refused))
+                cmd = self.controller.step(inputs, dt_s)
+                enabled = self.controller.enabled
+        except Exception as exc:  # a controller bug must stop the robot, not kill the node
+            rospy.logerr("loadshare_node: controller step failed: %s", exc)
+            cmd = _zero_commands(np.full(6, np.nan))
+            node_faults.append(
+                NodeFault(StatusCode.INVALID_INPUT, "controller", f"controller step failed: {exc}")
+            )
+            enabled = False
+        status = merge_status(cmd.status, node_faults)
+        twist, qdot = cmd.twist_base, cmd.joint_velocities_radps
+        finite = bool(
+            np.all(np.isfinite(twist))
+            and np.all(np.isfinite(qdot))
+            and np.all(np.isfinite(cmd.joint_positions_target_rad))
+        )
+        if not finite:
+            status = merge_status(
+                status,
+                [
+                    NodeFault(
+                        StatusCode.INVALID_INPUT,
+                        "controller",
+                        "controller produced a non-finite command",
+                    )
+                ],
+            )
+        stop = status.is_fault or not finite
+        if stop:
+            twist, qdot = np.zeros(3), np.zeros(6)
+        self._publish_commands(twist, qdot, cmd, stop)
+        step_s = time.perf_counter() - wall0
+        self.timing.record(wall0, step_s)
+        self._publish_outputs(t_s, cmd, twist, status, inputs, readings, enabled, dt_s)
+        return cmd, status
+
+    # ------------------------------------------------------------------ publishing
+    def _publish_commands(
+        self, twist: np.ndarray, qdot: np.ndarray, cmd: ControllerCommands, stop: bool
+    ) -> None:
+        self._pubs["cmd_vel"].publish(convert.twist_to_msg(twist))
+        if "arm_velocity" in self._pubs:
+            self._pubs["arm_velocity"].publish(convert.joint_velocities_to_msg(qdot))
+        if "arm_trajectory" not in self._pubs and "arm_action" not in self._pubs:
+            return
+        target = cmd.joint_positions_target_rad
+        if stop:
+            # Hold where the arm was last measured; with no measurement yet, command nothing.
+            measured = self.inputs.joints.latest()
+            if measured is None:
+                return
+            target = measured.positions_rad
+        traj = convert.joint_trajectory_to_msg(
+            self.config.ros.joint_names, target, qdot, self.config.ros.trajectory_time_from_start_s
+        )
+        if "arm_trajectory" in self._pubs:
+            self._pubs["arm_trajectory"].publish(traj)
+        if "arm_action" in self._pubs:
+            # One goal per cycle; the trajectory controller preempts the previous one (thesis 6).
+            self._n_goals += 1
+            goal = self._goal_cls()
+            goal.header.stamp = goal.goal_id.stamp = rospy.get_rostime()
+            goal.goal_id.id = f"{rospy.get_name()}-{self._n_goals}"
+            goal.goal.trajectory = traj
+            self._pubs["arm_action"].publish(goal)
+
+    def _publish_outputs(
+        self,
+        t_s: float,
+        cmd: ControllerCommands,
+        twist: np.ndarray,
+        status: Status,
+        inputs: ControllerInputs,
+        readings: dict[str, Reading],
+        enabled: bool,
+        dt_s: float,
+    ) -> None:
+        frame = self.config.ros.base_frame
+        wrench_stamp = inputs.wrench.stamp_s if math.isfinite(inputs.wrench.stamp_s) else t_s
+        self._pubs["f_ext"].publish(
+            convert.wrench_to_msg(cmd.signals.wrench_ext, frame, max(wrench_stamp, 0.0))
+        )
+        self._pubs["f_obs"].publish(
+            convert.planar_wrench_to_msg(cmd.signals.wrench_obs, frame, t_s)
+        )
+        values: dict[str, object] = {
+            "enabled": enabled,
+            "t_s": t_s,
+            "dt_s": dt_s,
+            "safety_scale": cmd.signals.safety_scale,
+            "cmd_vx_mps": float(twist[0]),
+            "cmd_vy_mps": float(twist[1]),
+            "cmd_wz_radps": float(twist[2]),
+        }
+        values.update(self.timing.summary(every=10))
+        for name, r in readings.items():
+            if r.value is not None:
+                values[f"age_{name}_s"] = t_s - r.value.stamp_s
+        values.update(self.inputs.counts())
+        msg = status_to_msg(status, t_s, values, hardware_id=rospy.get_name())
+        self._pubs["status"].publish(msg)
+        ros = self.config.ros
+        if (
+            ros.diagnostics_rate_hz > 0
+            and t_s - self._last_diag_t_s >= 1.0 / ros.diagnostics_rate_hz
+        ):
+            self._last_diag_t_s = t_s
+            self._pubs["diagnostics"].publish(msg)
+        if ros.costmap_rate_hz > 0 and t_s - self._last_costmap_t_s >= 1.0 / ros.costmap_rate_hz:
+            self._last_costmap_t_s = t_s
+            with self._lock:
+                cm = self.controller.costmap
+                grid, origin, res = (
+                    np.array(cm.published),
+                    np.array(cm.published_origin_m),
+                    float(cm.resolution_m),
+                )
+            self._pubs["costmap"].publish(
+                convert.costmap_to_msg(grid, origin, res, ros.odom_frame, t_s)
+            )
+
+
+def _zero_commands(hold_rad: np.ndarray) -> ControllerCommands:
+    return ControllerCommands(
+        twist_base=np.zeros(3),
+        joint_velocities_radps=np.zeros(6),
+        joint_positions_target_rad=hold_rad,
+        status=Status(),
+        signals=ControllerSignals(),
+    )
+
+
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
+    """Command-line arguments (ROS remappings ``from:=to`` already stripped)."""
+    parser = argparse.ArgumentParser(prog="loadshare_node", description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--config", default=None, help="node YAML (default: the shipped thing.yaml)"
+    )
+    parser.add_argument(
+        "--scenario",
+        default="",
+        help="simulation only: apply this scenario's controller overrides, as `loadshare run` does",
+    )
+    return parser.parse_args(list(argv))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``loadshare_node``; returns the exit code (2 = bad configuration)."""
+    args = parse_args(rospy.myargv(list(sys.argv if argv is None else argv))[1:])
+    try:
+        config = load_node_config(args.config)
+        if args.scenario:
+            from loadshare.sim.scenario import (
+                load_scenario,
+            )  # the simulator's package, only when asked
+
+            scenario = load_scenario(args.scenario)
+            config = dataclasses.replace(
+                config, controller=scenario.controller_params(config.controller)
+            )
+        controller = Controller(config.controller)
+    except LoadshareError as exc:
+        print(f"loadshare_node: {exc}", file=sys.stderr)
+        return 2
+    rospy.init_node("loadshare_node")
+    node = ControllerNode(config, controller)
+    node.start()
+    rospy.loginfo(
+        "loadshare_node: %.0f Hz, %s arm command, %s clock",
+        node.config.controller.rate_hz,
+        config.ros.arm_command,
+        "simulated" if node.use_sim_time else "wall",
+    )
+    node.spin()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,342 @@
+"""loadshare_node as a process on a real rosmaster: watchdogs, bad messages, services, bad config.
+
+The test process plays the drivers in lock-step on /clock (:class:`LockstepDriver`) against a
+physics-free kinematic plant (:class:`loadshare.synthetic.SyntheticBench`), so every assertion is
+about which tick's cmd_vel carries what, never about wall-clock timing.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+rospy = pytest.importorskip("rospy")
+
+from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from sensor_msgs.msg import JointState, LaserScan  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
+from loadshare.io_types import ScanInput  # noqa: E402
+from loadshare.kinematics import RobotModel  # noqa: E402
+from loadshare.params import ControllerParams  # noqa: E402
+from loadshare.ros import convert  # noqa: E402
+from loadshare.ros.config import DEFAULT_JOINT_NAMES, load_node_config  # noqa: E402
+from loadshare.ros.lockstep import LockstepDriver, TickReply  # noqa: E402
+from loadshare.synthetic import SyntheticBench  # noqa: E402
+
+# rospy's threads call the deprecated Condition.notifyAll
+pytestmark = pytest.mark.filterwarnings("ignore:notifyAll:DeprecationWarning")
+
+
+DT_S = 0.01
+PULL_N = 20.0
+
+
+class Plant:
+    """The kinematic robot behind the driver topics, one lock-step tick at a time."""
+
+    def __init__(self, driver: LockstepDriver, node: str) -> None:
+        model = RobotModel()
+        q0 = model.nominal_arm_configuration(
+            model.equilibrium_grasp_pose_base(ControllerParams().admittance)
+        )
+        self.bench = SyntheticBench(model=model, q_arm=np.asarray(q0, dtype=float))
+        self.driver = driver
+        self.node = node
+        self.k = 0
+        self.last_wrench_stamp_s = -math.inf
+        self.q_published = self.q_previous = np.zeros(6)
+        self.ft_bias = np.zeros(6)  # added to every published F/T reading [N, N·m]
+
+    def tick(
+        self,
+        *,
+        wrench: bool | WrenchStamped = True,
+        joints: bool | JointState = True,
+        scan: ScanInput | LaserScan | None = None,
+    ) -> TickReply:
+        """One tick; ``False`` withholds a stream, a raw message replaces the plant's own."""
+        b = self.bench
+        inputs = b.inputs(with_scan=self.k % 2 == 0)
+        self.q_previous, self.q_published = self.q_published, inputs.joints.positions_rad.copy()
+        if isinstance(joints, JointState):
+            self.driver.publish("joints", joints)
+        elif joints:
+            self.driver.publish_joints(inputs.joints)
+        self.driver.publish_odometry(inputs.odometry)
+        if isinstance(scan, LaserScan):
+            self.driver.publish("scan", scan)
+        elif scan is not None:
+            self.driver.publish_scan(scan)
+        elif inputs.scan is not None:
+            self.driver.publish_scan(inputs.scan)
+        if isinstance(wrench, WrenchStamped):
+            self.driver.publish("wrench", wrench)
+        elif wrench:
+            inputs.wrench.wrench_ft = inputs.wrench.wrench_ft + self.ft_bias
+            self.driver.publish_wrench(inputs.wrench)
+            self.last_wrench_stamp_s = inputs.wrench.stamp_s
+        reply = self.driver.tick(b.t_s, timeout_s=20.0)
+        assert reply is not None, f"no reply to tick {b.t_s:.2f}"
+        assert np.all(np.isfinite(reply.twist_base))
+        qd = (
+            reply.joint_velocities_radps
+            if reply.joint_velocities_radps is not None
+            else np.zeros(6)
+        )
+        assert np.all(np.isfinite(qd))
+        b.apply(reply.twist_base, qd, DT_S)
+        self.k += 1
+        return reply
+
+    def run(self, n: int, **kw: object) -> list[TickReply]:
+        return [self.tick(**kw) for _ in range(n)]  # type: ignore[arg-type]
+
+    def service(self, name: str, kind: type, *args: object) -> object:
+        rospy.wait_for_service(f"{self.node}/{name}", timeout=30.0)
+        return rospy.ServiceProxy(f"{self.node}/{name}", kind)(*args)
+
+
+PlantFactory = Callable[..., Plant]
+
+
+@pytest.fixture
+def make_plant(
+    ros_node: None,
+    spawn: Callable[..., subprocess.Popen[bytes]],
+    request: pytest.FixtureRequest,
+    tmp_path: Path,
+) -> Iterator[PlantFactory]:
+    """Start a loadshare_node process (shipped config, or ``ros`` overrides) and its plant."""
+    drivers: list[LockstepDriver] = []
+
+    def _make(ros: dict | None = None) -> Plant:
+        name = f"/ls_{request.node.name[5:40]}_{len(drivers)}".replace("[", "_").replace("]", "")
+        args = [f"__name:={name[1:]}"]
+        config = load_node_config()
+        if ros:
+            path = tmp_path / f"node{len(drivers)}.yaml"
+            path.write_text(yaml.safe_dump({"ros": ros}))
+            args += ["--config", str(path)]
+            config = load_node_config(path)
+        proc = spawn("loadshare.ros.controller_node", *args, log=f"controller_node{len(drivers)}")
+        driver = LockstepDriver(config, controller_node=name)
+        drivers.append(driver)
+        driver.wait_for_controller(60.0)
+        p = Plant(driver, name)
+        p.service("tare", Trigger)
+        p.proc = proc  # type: ignore[attr-defined]
+        return p
+
+    yield _make
+    for d in drivers:
+        d.close()
+
+
+@pytest.fixture
+def plant(make_plant: PlantFactory) -> Plant:
+    """A fresh loadshare_node process with the shipped config, and the plant playing its robot."""
+    return make_plant()
+
+
+def _pull(plant: Plant, force_n: float = PULL_N) -> None:
+    plant.bench.wrench_human_grasp = np.array([force_n, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def test_a_silent_ft_sensor_stops_base_and_arm_within_one_cycle_and_fresh_data_resumes(
+    plant: Plant,
+) -> None:
+    timeout_s = load_node_config().controller.watchdog.wrench_timeout_s
+    plant.run(5)
+    _pull(plant)
+    moving = plant.run(50)
+    assert moving[-1].code.value == "ok"
+    assert moving[-1].twist_base[0] > 0.05  # pulled forward: the base follows
+
+    silent = plant.run(20, wrench=False)
+    stale_seen = False
+    for r in silent:
+        age = r.t_s - plant.last_wrench_stamp_s
+        if age > timeout_s + 1e-6:
+            # The first cycle past the timeout already commands zero base and arm motion.
+            assert r.code.value == "stale_input" and "wrench" in r.status["inputs"]
+            assert np.all(r.twist_base == 0.0) and np.all(r.joint_velocities_radps == 0.0)
+            stale_seen = True
+        elif age < timeout_s - 1e-6:
+            assert r.code.value == "ok"
+    assert stale_seen
+
+    resumed = plant.run(60)
+    # Fresh data clears the fault: the controller also needs a scan newer than its scan timeout,
+    # and this plant publishes one every second tick.
+    first_ok = next(i for i, r in enumerate(resumed) if r.code.value == "ok")
+    assert first_ok <= 2, resumed[0].status
+    assert all(r.code.value == "ok" for r in resumed[first_ok:])
+    assert resumed[-1].twist_base[0] > 0.05
+    assert plant.proc.poll() is None  # type: ignore[attr-defined]
+
+
+def test_bad_messages_fault_without_nan_commands_and_the_node_keeps_running(plant: Plant) -> None:
+    plant.run(5)
+    _pull(plant)
+    plant.run(30)
+    b = plant.bench
+    # A NaN in the wrench.
+    r = plant.tick(
+        wrench=convert.wrench_to_msg(np.array([np.nan, 0, 0, 0, 0, 0]), "ft_sensor", b.t_s)
+    )
+    assert r.code.value == "invalid_input" and "wrench" in r.status["inputs"]
+    assert np.all(r.twist_base == 0.0)
+    assert plant.run(3)[-1].code.value == "ok"
+
+    # A scan whose ranges disagree with its own angles.
+    scan_msg = convert.scan_input_to_msg(b.scan(), "laser")
+    scan_msg.ranges = scan_msg.ranges[:1000]
+    r = plant.tick(scan=scan_msg)
+    assert r.code.value == "invalid_input" and "scan" in r.status["inputs"]
+    assert "1000" in r.status["message"]
+    assert np.all(r.twist_base == 0.0)
+    assert plant.run(3)[-1].code.value == "ok"
+
+    # A well-formed scan with another number of beams than the LIDAR has.
+    short = b.scan()
+    every_other = ScanInput(
+        short.ranges_m[::2],
+        short.angle_min_rad,
+        2 * short.angle_increment_rad,
+        short.range_min_m,
+        short.range_max_m,
+        b.t_s,
+    )
+    r = plant.tick(scan=every_other)
+    assert r.code.value == "invalid_input" and "scan" in r.status["inputs"]
+    assert plant.run(3)[-1].code.value == "ok"
+
+    # A JointState lacking a joint.
+    js = convert.joints_input_to_msg(b.inputs().joints, DEFAULT_JOINT_NAMES)
+    js.name, js.position, js.velocity = js.name[:5], js.position[:5], js.velocity[:5]
+    r = plant.tick(joints=js)
+    assert r.code.value == "invalid_input" and "joints" in r.status["inputs"]
+    assert "wrist_3_joint" in r.status["message"]
+    assert np.all(r.twist_base == 0.0) and np.all(r.joint_velocities_radps == 0.0)
+    after = plant.run(40)
+    assert after[0].code.value == "ok" and after[-1].twist_base[0] > 0.05
+    assert (
+        int(after[-1].status["joints_invalid"]) == 1 and int(after[-1].status["scan_invalid"]) == 1
+    )
+    assert plant.proc.poll() is None  # type: ignore[attr-defined]
+
+
+def test_future_and_out_of_order_stamps_are_handled(plant: Plant) -> None:
+    plant.run(10)
+    b = plant.bench
+    future = convert.wrench_input_to_msg(b.inputs().wrench, "ft_sensor")
+    future.header.stamp = convert.time_from_s(b.t_s + 1.0)
+    r = plant.tick(wrench=future)
+    assert r.code.value == "invalid_input" and "future" in r.status["message"]
+    assert np.all(r.twist_base == 0.0)
+    assert plant.tick().code.value == "ok"  # newer, correctly stamped data: usable again
+
+    # An old message overtaken by newer ones is dropped and counted, not used.
+    plant.driver.publish(
+        "wrench", convert.wrench_to_msg(np.array([500.0, 0, 0, 0, 0, 0]), "ft_sensor", b.t_s - 0.5)
+    )
+    r = plant.tick()
+    assert r.code.value == "ok" and int(r.status["wrench_out_of_order"]) >= 1
+
+
+def test_a_clock_jumping_back_restarts_the_controller_instead_of_stalling(plant: Plant) -> None:
+    plant.run(30)
+    plant.bench.t_s = 0.0  # the simulator restarted
+    after = plant.run(10)
+    # The messages sent just before the node saw the jump were older than what it had used; after
+    # the restart everything is fresh again.
+    assert all(np.all(np.isfinite(r.twist_base)) for r in after)
+    first_ok = next(i for i, r in enumerate(after) if r.code.value == "ok")
+    assert first_ok <= 2 and all(r.code.value == "ok" for r in after[first_ok:])
+    assert after[-1].t_s == pytest.approx(0.09)
+
+
+def test_disable_holds_zero_and_enable_resumes(plant: Plant) -> None:
+    plant.run(5)
+    _pull(plant)
+    plant.run(30)
+    assert plant.service("enable", SetBool, False).success  # type: ignore[attr-defined]
+    off = plant.run(5)
+    assert all(r.code.value == "disabled" and np.all(r.twist_base == 0.0) for r in off)
+    assert plant.service("enable", SetBool, True).success  # type: ignore[attr-defined]
+    on = plant.run(40)
+    assert on[-1].code.value == "ok" and on[-1].twist_base[0] > 0.05
+    assert plant.service("reset", Trigger).success  # type: ignore[attr-defined]
+    assert plant.tick().code.value == "ok"
+
+
+def test_tare_service_averages_recent_readings_and_removes_a_sensor_bias(plant: Plant) -> None:
+    plant.run(5)  # tared (by the fixture) on the first, unbiased reading
+    # Then the zero drifts: it reads as a 15 N push forward (base_link x) at the current wrist pose.
+    R_base_ft = plant.bench.model.frame_pose_base(plant.bench.q_arm, "ft_sensor")[:3, :3]
+    plant.ft_bias = np.concatenate([R_base_ft.T @ np.array([15.0, 0.0, 0.0]), np.zeros(3)])
+    drifting = plant.run(60)
+    assert max(np.abs(r.twist_base).max() for r in drifting[-10:]) > 0.05  # the bias pushes it
+    reply = plant.service("tare", Trigger)
+    assert reply.success and "mean of" in reply.message  # type: ignore[attr-defined]
+    settled = plant.run(200)
+    assert all(r.code.value == "ok" for r in settled)
+    assert np.abs(settled[-1].twist_base).max() < 0.01  # nobody pulls: it comes to rest
+
+
+@pytest.mark.parametrize("mode", ["position", "action"])
+def test_streamed_joint_targets_are_one_period_ahead_of_the_measured_joints(
+    make_plant: PlantFactory, mode: str
+) -> None:
+    plant = make_plant({"arm_command": mode})
+    plant.run(5)
+    _pull(plant)
+    for _ in range(30):
+        r = plant.tick()
+        assert r.code.value == "ok"
+        assert r.joint_positions_rad is not None and r.joint_velocities_radps is not None
+        # The streamed point (a FollowJointTrajectory goal in action mode) is q + dt·q̇ of the
+        # joint state the controller read this tick, with q̇ the point's velocities.
+        # (If a JointState was still in flight at the tick, the node used the previous one.)
+        q_read = plant.q_published if float(r.status["age_joints_s"]) < 1e-6 else plant.q_previous
+        expected = q_read + DT_S * r.joint_velocities_radps
+        np.testing.assert_allclose(r.joint_positions_rad, expected, rtol=0, atol=1e-12)
+    assert np.abs(r.joint_velocities_radps).max() > 1e-3  # the arm moves while pulled
+
+
+@pytest.mark.parametrize(
+    ("content", "key"),
+    [
+        ({"watchdog": {"wrench_timeout_s": -0.1}}, "watchdog.wrench_timeout_s"),
+        ({"ros": {"topics": {"cmd_vel": "not a topic"}}}, "ros.topics.cmd_vel"),
+        ({"admittance": {"damping_ee": [8, 8, 8]}}, "admittance.damping_ee"),
+    ],
+)
+def test_an_invalid_parameter_file_exits_non_zero_naming_the_key(
+    tmp_path: Path, content: dict, key: str
+) -> None:
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(yaml.safe_dump(content))
+    # No master is needed: the node refuses to start before contacting one.
+    out = subprocess.run(
+        [sys.executable, "-m", "loadshare.ros.controller_node", "--config", str(cfg)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={
+            "PATH": "/usr/bin:/bin",
+            "HOME": str(tmp_path),
+            "ROS_MASTER_URI": "http://127.0.0.1:9",
+        },
+    )
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and key in lines[0] and lines[0].startswith("loadshare_node: ")
