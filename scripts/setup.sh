@@ -9,6 +9,7 @@ APT_PACKAGES=(
   python3-rospy python3-rosmaster python3-roslaunch python3-rostopic python3-rosbag
   python3-geometry-msgs python3-sensor-msgs python3-nav-msgs python3-trajectory-msgs python3-std-msgs
   python3-actionlib python3-actionlib-msgs python3-genpy ros-core
+  python3-std-srvs python3-diagnostic-msgs
   libosmesa6 libegl1 libegl-mesa0
   chromium
 )

@@ -89,11 +89,36 @@ def bench_costmap_update(n: int = 500) -> dict[str, float]:
     return {"costmap_update_ms_p50": p50 / 1e3, "costmap_update_ms_p99": p99 / 1e3}
 
 
+def bench_simulator() -> dict[str, Any]:
+    """Real-time factor of ``corner`` (LIDAR 40 Hz, controller 100 Hz) and where the time goes."""
+    from loadshare.sim.runner import measure_realtime_factor
+
+    figures = measure_realtime_factor("corner")
+    return {k if k == "sim_realtime_factor" else f"sim_corner_{k}": v for k, v in figures.items()}
+
+
+def bench_report() -> dict[str, Any]:
+    """Animation encode time per simulated second and HTML report generation time."""
+    from loadshare.report.bench import report_benchmarks
+
+    return report_benchmarks()
+
+
+def bench_ros() -> dict[str, Any]:
+    """WrenchStamped → cmd_vel latency on loopback and the node's loop rate at 100 and 500 Hz."""
+    from loadshare.ros.bench import ros_latency
+
+    return ros_latency()
+
+
 def available_benchmarks() -> dict[str, Callable[[], dict[str, Any]]]:
-    """Benchmarks by name; later modules (simulator, ROS, safety) add theirs here."""
+    """Benchmarks by name, in the order they run."""
     benches: dict[str, Callable[[], dict[str, Any]]] = {
         "control_step": bench_control_step,
         "costmap_update": bench_costmap_update,
+        "simulator": bench_simulator,
+        "report": bench_report,
+        "ros": bench_ros,
     }
     return benches
 

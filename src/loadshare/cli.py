@@ -57,6 +57,103 @@ def _cmd_example(args: argparse.Namespace) -> int:
     return 0
 
 
+def _load_params_arg(path: str | None):  # type: ignore[no-untyped-def]
+    from loadshare.params import ControllerParams, load_params
+
+    return load_params(path) if path else ControllerParams()
+
+
+class _Progress:
+    """A tqdm bar on stderr for runs longer than a few simulated seconds."""
+
+    def __init__(self, label: str, duration_s: float) -> None:
+        self._bar = None
+        if duration_s > 5.0 and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=round(duration_s, 1), desc=label, unit="sim s", file=sys.stderr,
+                             bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim s")
+        elif duration_s > 5.0:
+            print(f"{label}: running {duration_s:.1f} simulated seconds ...", file=sys.stderr)
+
+    def __call__(self, t_s: float, duration_s: float) -> None:
+        if self._bar is not None:
+            self._bar.n = round(t_s, 1)
+            self._bar.refresh()
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+def _run_one(scenario: str, params_path: str | None, seed: int, out: str | None,
+             controller: str | None = None) -> tuple[dict[str, Any], Any]:
+    import dataclasses
+    from pathlib import Path
+
+    from loadshare.report.plots import write_plots
+    from loadshare.sim.runner import run_scenario
+    from loadshare.sim.scenario import load_scenario
+
+    params = _load_params_arg(params_path)
+    if controller is not None:
+        from loadshare.params import ObstacleParams
+
+        params = dataclasses.replace(params, obstacle=dataclasses.replace(
+            params.obstacle, model=ObstacleParams(model=controller).model))  # type: ignore[arg-type]
+    sc = load_scenario(scenario)
+    out_dir = Path(out) if out else Path("runs") / sc.name
+    progress = _Progress(sc.name, sc.duration_s)
+    try:
+        result = run_scenario(sc, params, seed=seed, progress=progress, out_dir=out_dir)
+    finally:
+        progress.close()
+    write_plots(result, out_dir)
+    return result.metrics, out_dir
+
+
+def _metrics_text(metrics: dict[str, Any]) -> str:
+    rows = []
+    for k, v in metrics.items():
+        rows.append(f"  {k:30s} {v:.4g}" if isinstance(v, float) else f"  {k:30s} {v}")
+    return "\n".join(rows)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    metrics, out_dir = _run_one(args.scenario, args.params, args.seed, args.out, args.controller)
+    human = f"{metrics['scenario']} ({metrics['controller']}): outputs in {out_dir}/\n" + _metrics_text(metrics)
+    _emit(metrics, args.json, human)
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    metrics, out_dir = _run_one("cluttered", None, 0, args.out)
+    human = (f"loadshare demo: the thesis' cluttered-space experiment (§7.2.3) in MuJoCo\n"
+             + _metrics_text(metrics)
+             + f"\noutputs: {out_dir}/metrics.json, {out_dir}/recording.npz and the plots "
+             + ", ".join(sorted(p.name for p in out_dir.glob("*.png"))))
+    _emit(metrics, args.json, human)
+    return 0
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from loadshare.sim.scenario import list_scenarios
+
+    scenarios = list_scenarios()
+    human = "\n".join(f"  {name:16s} {desc}" for name, desc in scenarios.items())
+    _emit({"scenarios": scenarios}, args.json, human)
+    return 0
+
+
+def _cmd_ros_demo(args: argparse.Namespace) -> int:
+    from loadshare.ros.demo import ros_demo
+
+    metrics = ros_demo(args.scenario, json=args.json, out_dir=args.out, seed=args.seed)
+    if args.json:
+        print(json.dumps(_clean(metrics), default=_json_default))
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from loadshare.bench import run_benchmarks
 
@@ -91,10 +188,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=_cmd_example)
 
-    p = sub.add_parser("demo", help="the main job: see README")
+    p = sub.add_parser("demo", help="the main job: simulate the thesis' cluttered experiment")
+    p.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.add_argument("--pull", type=float, default=6.0, help=argparse.SUPPRESS)
-    p.set_defaults(func=_cmd_example)
+    p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("scenarios", help="list the built-in scenarios")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=_cmd_scenarios)
+
+    p = sub.add_parser("run", help="simulate one scenario with the controller in the loop")
+    p.add_argument("scenario", help="a built-in scenario name or a scenario YAML file")
+    p.add_argument("--out", default=None, help="output folder (default runs/SCENARIO)")
+    p.add_argument("--seed", type=int, default=0, help="sensor noise seed (default 0)")
+    p.add_argument("--params", default=None, help="controller parameter YAML file")
+    p.add_argument("--controller", choices=("thesis", "field"), default=None,
+                   help="obstacle model (overrides the parameter file)")
+    p.add_argument("--json", action="store_true", help="print the metrics as one JSON object on stdout")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("ros-demo", help="run a scenario over a real ROS master (sim bridge + controller node)")
+    p.add_argument("scenario", help="a built-in scenario name or a scenario YAML file")
+    p.add_argument("--out", default=None, help="run folder (default: a temporary folder)")
+    p.add_argument("--seed", type=int, default=0, help="sensor noise seed (default 0)")
+    p.add_argument("--json", action="store_true", help="print the metrics as one JSON object on stdout")
+    p.set_defaults(func=_cmd_ros_demo)
 
     p = sub.add_parser("bench", help="print the benchmark figures (never fails on timing)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")

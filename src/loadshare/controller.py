@@ -20,6 +20,7 @@ import numpy as np
 
 from loadshare.admittance import TwoMassAdmittance, equilibrium_pose_base, x_error_from_poses
 from loadshare.costmap import Costmap
+from loadshare.errors import InputError
 from loadshare.ik import TaskPriorityIK
 from loadshare.input_check import InputFault, check_inputs
 from loadshare.io_types import (
@@ -78,9 +79,22 @@ class Controller:
         self._virtual_state_synced = False
 
     # ------------------------------------------------------------------ requests
-    def tare(self) -> None:
-        """Tare the F/T sensor on the next cycle (call with nobody touching the object)."""
-        self._tare_requested = True
+    def tare(self, wrench_ft: FloatArray | None = None, q_arm: FloatArray | None = None) -> None:
+        """Tare the F/T sensor (call with nobody pushing or pulling the object).
+
+        Args:
+            wrench_ft: (6,) the zero reading (e.g. the mean of a still period); None tares with the
+                next cycle's reading.
+            q_arm: (6,) the arm joints during that reading (needed with ``wrench_ft``).
+        """
+        if wrench_ft is None:
+            self._tare_requested = True
+            return
+        if q_arm is None:
+            raise InputError("tare: q_arm must be given with wrench_ft (the payload weight depends on it)")
+        T_base_ft = self.robot_model.frame_pose_base(np.asarray(q_arm, dtype=np.float64), "ft_sensor")
+        self.wrench_pipeline.tare(np.asarray(wrench_ft, dtype=np.float64), T_base_ft[:3, :3])
+        self._tare_requested = False
 
     def enable(self, enabled: bool = True) -> None:
         """Enable or disable; disabled, the controller commands zero and holds the arm."""
@@ -126,6 +140,12 @@ class Controller:
                     f"t_s = {inputs.t_s:.4f}: must not go back from {self._last_t_s:.4f}",
                 )
             )
+        pose_ok = not any(f.input in ("odometry", "clock") for f in faults)
+        scan_ok = inputs.scan is not None and not any(f.input == "scan" for f in faults)
+        if scan_ok and pose_ok:
+            # A good scan is never lost, even in a cycle that stops for another input.
+            assert inputs.scan is not None
+            self._update_costmap(inputs.scan, np.asarray(inputs.odometry.pose_odom, dtype=np.float64))
         if faults:
             return self._stop(inputs, faults)
         self._last_t_s = float(inputs.t_s)
@@ -148,8 +168,6 @@ class Controller:
             wrench_ft, T_base_ft[:3, :3], T_base_ft[:3, 3] - T_base_grasp[:3, 3], dt_filter_s
         )
 
-        if inputs.scan is not None:
-            self._update_costmap(inputs.scan, pose_odom)
         wrench_obs = np.zeros(3)
         obstacle = self.params.obstacle
         if obstacle.enabled:
