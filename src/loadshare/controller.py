@@ -38,6 +38,7 @@ from loadshare.params import ControllerParams
 from loadshare.rotations import matrix_from_rotvec, rotvec_from_matrix
 from loadshare.wrench import WrenchPipeline
 
+_MAX_TARGET_LEAD_RAD = 0.05  # [rad] how far a streamed joint target may run ahead of the measurement
 _FAULT_ORDER = (
     StatusCode.INVALID_INPUT,
     StatusCode.STALE_INPUT,
@@ -197,7 +198,15 @@ class Controller:
         q = np.concatenate([pose_odom, q_arm])
         ik = self.ik.solve(q, ares.twist_base_des, ares.twist_ee_rel_des, ares.dt_s, pose_error)
 
-        self._last_target = ik.joint_positions_target_rad
+        # Stream positions from the previous target, not from the (older) measured joints, so a
+        # position-tracking arm is not handed a target that lags by the joint-state latency; the
+        # lead over the measurement is bounded so a blocked arm does not wind the target up.
+        prev = self._last_target if self._last_target is not None else q_arm
+        lead = _MAX_TARGET_LEAD_RAD
+        target = np.clip(prev + ares.dt_s * ik.joint_velocities_radps, q_arm - lead, q_arm + lead)
+        limits = self.params.limits
+        target = np.clip(target, limits.joint_lower_rad, limits.joint_upper_rad)
+        self._last_target = target
         signals = ControllerSignals(
             wrench_ext=wres.wrench_grasp,
             wrench_obs=wrench_obs,
@@ -211,7 +220,7 @@ class Controller:
         return ControllerCommands(
             twist_base=ik.twist_base,
             joint_velocities_radps=ik.joint_velocities_radps,
-            joint_positions_target_rad=ik.joint_positions_target_rad,
+            joint_positions_target_rad=target,
             status=Status(),
             signals=signals,
         )
@@ -265,6 +274,7 @@ class Controller:
                 raise ValueError
         except (AttributeError, TypeError, ValueError):
             hold = self._last_target if self._last_target is not None else np.zeros(6)
+        self._last_target = None  # resume streaming from the measurement
         self._virtual_state_synced = False
         return ControllerCommands(
             twist_base=np.zeros(3),
