@@ -121,6 +121,14 @@ def _metrics_text(metrics: dict[str, Any]) -> str:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     metrics, out_dir = _run_one(args.scenario, args.params, args.seed, args.out, args.controller)
+    if args.animate:
+        from loadshare.report.animate import animate
+
+        animate(out_dir)
+    if args.video:
+        from loadshare.report.render3d import render
+
+        render(out_dir)
     human = f"{metrics['scenario']} ({metrics['controller']}): outputs in {out_dir}/\n" + _metrics_text(metrics)
     _emit(metrics, args.json, human)
     return 0
@@ -151,6 +159,51 @@ def _cmd_ros_demo(args: argparse.Namespace) -> int:
     metrics = ros_demo(args.scenario, json=args.json, out_dir=args.out, seed=args.seed)
     if args.json:
         print(json.dumps(_clean(metrics), default=_json_default))
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from loadshare.compare import compare, markdown_table
+
+    controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    out = args.out or "runs/compare"
+    results = compare(args.scenarios or None, controllers, out, seed=args.seed,
+                      base_params=_load_params_arg(args.params),
+                      progress=lambda sc, ctl: print(f"compare: {sc} with {ctl} ...", file=sys.stderr))
+    human = markdown_table(results["results"], controllers) + f"\noutputs: {out}/compare.md, {out}/compare.json"
+    _emit(results, args.json, human)
+    return 0
+
+
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from loadshare.report.animate import animate
+
+    paths = animate(args.dir)
+    _emit({k: str(v) for k, v in paths.items()}, args.json, "wrote " + ", ".join(map(str, paths.values())))
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    from loadshare.report.render3d import render
+
+    path = render(args.dir)
+    _emit({"render": str(path)}, args.json, f"wrote {path}")
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from loadshare.report.html import report
+
+    path = report(args.dir)
+    _emit({"report": str(path)}, args.json, f"wrote {path}")
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from loadshare.report.export import export
+
+    path = export(args.dir, args.format)
+    _emit({"export": str(path)}, args.json, f"wrote {path}")
     return 0
 
 
@@ -204,8 +257,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", default=None, help="controller parameter YAML file")
     p.add_argument("--controller", choices=("thesis", "field"), default=None,
                    help="obstacle model (overrides the parameter file)")
+    p.add_argument("--animate", action="store_true", help="also write topdown.mp4 and topdown.gif")
+    p.add_argument("--video", action="store_true", help="also write the 3D render render.mp4")
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object on stdout")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("compare", help="run scenarios with each obstacle model side by side")
+    p.add_argument("scenarios", nargs="*", help="scenario names or files (default: the comparison set)")
+    p.add_argument("--controllers", default="thesis,field", help="comma-separated obstacle models")
+    p.add_argument("--out", default=None, help="output folder (default runs/compare)")
+    p.add_argument("--seed", type=int, default=0, help="sensor noise seed shared by every run")
+    p.add_argument("--params", default=None, help="controller parameter YAML file")
+    p.add_argument("--json", action="store_true", help='print {"results": [...]} on stdout')
+    p.set_defaults(func=_cmd_compare)
+
+    for name, func, what in (("animate", _cmd_animate, "top-down MP4 and GIF of a run folder"),
+                             ("render", _cmd_render, "3D MuJoCo follow-camera video of a run folder"),
+                             ("report", _cmd_report, "self-contained HTML report of a run or compare folder")):
+        p = sub.add_parser(name, help=what)
+        p.add_argument("dir", help="a run folder (or, for report, a compare folder)")
+        p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+        p.set_defaults(func=func)
+
+    p = sub.add_parser("export", help="export a run's recording to MCAP or a ROS 1 bag")
+    p.add_argument("dir", help="a run folder")
+    p.add_argument("--format", choices=("mcap", "bag"), default="mcap", help="output format (default mcap)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=_cmd_export)
 
     p = sub.add_parser("ros-demo", help="run a scenario over a real ROS master (sim bridge + controller node)")
     p.add_argument("scenario", help="a built-in scenario name or a scenario YAML file")

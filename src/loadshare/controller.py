@@ -33,6 +33,8 @@ from loadshare.io_types import (
     StatusCode,
 )
 from loadshare.kinematics import RobotModel
+from loadshare.footprint import footprint_half_extents
+from loadshare.obstacles.field_model import FieldObstacleModel, planar_pose_of
 from loadshare.obstacles.thesis_force import thesis_obstacle_force
 from loadshare.params import ControllerParams
 from loadshare.rotations import matrix_from_rotvec, rotvec_from_matrix
@@ -68,9 +70,17 @@ class Controller:
         self.p_eq_base, self.R_eq_base = equilibrium_pose_base(
             self.params.admittance, self.params.robot
         )
-        T_base_laser = self.robot_model.frame_pose_base(np.zeros(6), "laser")
-        self._laser_xy_base = T_base_laser[:2, 3].copy()
-        self._laser_yaw_base = float(np.arctan2(T_base_laser[1, 0], T_base_laser[0, 0]))
+        self._laser_pose_base = {"scan": planar_pose_of(self.robot_model.frame_pose_base(np.zeros(6), "laser"))}
+        if "rear_laser" in self.robot_model.frame_names:
+            rear = self.robot_model.frame_pose_base(np.zeros(6), "rear_laser")
+            self._laser_pose_base["rear_scan"] = planar_pose_of(rear)
+        self.field_model: FieldObstacleModel | None = None
+        if self.params.obstacle.model == "field":
+            self.field_model = FieldObstacleModel(
+                self.params.field_model,
+                footprint_half_extents(self.params.costmap.footprint_m),
+                self.params.robot.board_length_m,
+            )
         self._enabled = True
         self._tare_requested = False
         self._last_scan_stamp_s: float | None = None
@@ -114,6 +124,8 @@ class Controller:
         self.admittance.reset()
         self.wrench_pipeline.reset()
         self.costmap = Costmap(self.params.costmap)
+        if self.field_model is not None:
+            self.field_model.reset()
         self._last_scan_stamp_s = None
         self._last_t_s = None
         self._virtual_state_synced = False
@@ -141,12 +153,8 @@ class Controller:
                     f"t_s = {inputs.t_s:.4f}: must not go back from {self._last_t_s:.4f}",
                 )
             )
-        pose_ok = not any(f.input in ("odometry", "clock") for f in faults)
-        scan_ok = inputs.scan is not None and not any(f.input == "scan" for f in faults)
-        if scan_ok and pose_ok:
-            # A good scan is never lost, even in a cycle that stops for another input.
-            assert inputs.scan is not None
-            self._update_costmap(inputs.scan, np.asarray(inputs.odometry.pose_odom, dtype=np.float64))
+        # A good scan is never lost, even in a cycle that stops for another input.
+        self._ingest_scans(inputs, faults)
         if faults:
             return self._stop(inputs, faults)
         self._last_t_s = float(inputs.t_s)
@@ -170,8 +178,13 @@ class Controller:
         )
 
         wrench_obs = np.zeros(3)
+        blocked = False
         obstacle = self.params.obstacle
-        if obstacle.enabled:
+        board_pose = self._board_pose_base(q_arm)
+        if obstacle.enabled and self.field_model is not None:
+            fstep = self.field_model.step(pose_odom, wres.wrench_grasp, dt_filter_s, board_pose)
+            wrench_obs, blocked = fstep.wrench_obs, fstep.blocked
+        elif obstacle.enabled:
             wrench_obs = thesis_obstacle_force(self.costmap, pose_odom, obstacle.k_obs)
 
         if wres.saturated:
@@ -195,8 +208,16 @@ class Controller:
         pose_error = np.concatenate(
             [p_des - T_base_grasp[:3, 3], rotvec_from_matrix(R_des @ T_base_grasp[:3, :3].T)]
         )
+        twist_base_des = ares.twist_base_des
+        if self.field_model is not None:
+            # Never-seen space is unknown, not free: moving toward it is slow.
+            cap = self.field_model.speed_cap_mps(pose_odom, twist_base_des, inputs.t_s, self.params.limits.base_speed_mps)
+            speed = math.hypot(twist_base_des[0], twist_base_des[1])
+            if speed > cap:
+                twist_base_des = np.array([twist_base_des[0] * cap / speed, twist_base_des[1] * cap / speed,
+                                           twist_base_des[2]])
         q = np.concatenate([pose_odom, q_arm])
-        ik = self.ik.solve(q, ares.twist_base_des, ares.twist_ee_rel_des, ares.dt_s, pose_error)
+        ik = self.ik.solve(q, twist_base_des, ares.twist_ee_rel_des, ares.dt_s, pose_error)
 
         # Stream positions from the previous target, not from the (older) measured joints, so a
         # position-tracking arm is not handed a target that lags by the joint-state latency; the
@@ -221,7 +242,7 @@ class Controller:
             twist_base=ik.twist_base,
             joint_velocities_radps=ik.joint_velocities_radps,
             joint_positions_target_rad=target,
-            status=Status(),
+            status=Status(code=StatusCode.BLOCKED, message="pulled into a dead end") if blocked else Status(),
             signals=signals,
         )
 
@@ -232,13 +253,43 @@ class Controller:
         )
 
     # ------------------------------------------------------------------ helpers
-    def _update_costmap(self, scan: ScanInput, pose_odom: FloatArray) -> None:
-        c, s = np.cos(pose_odom[2]), np.sin(pose_odom[2])
-        xy = pose_odom[:2] + np.array([[c, -s], [s, c]]) @ self._laser_xy_base
-        pose_laser = np.array([xy[0], xy[1], pose_odom[2] + self._laser_yaw_base])
-        self.costmap.update_from_scan(scan, pose_laser, pose_odom)
-        self._last_scan_stamp_s = float(scan.stamp_s)
-        self._expected_beams = int(np.asarray(scan.ranges_m).size)
+    def _board_pose_base(self, q_arm: FloatArray) -> FloatArray | None:
+        if self.field_model is None or not self.params.field_model.include_board:
+            return None
+        return planar_pose_of(self.robot_model.frame_pose_base(q_arm, "board"))
+
+    def _ingest_scans(self, inputs: ControllerInputs, faults: list[InputFault]) -> None:
+        """Feed every valid new scan to the costmap (and the field model's memory)."""
+        if any(f.input in ("odometry", "clock") for f in faults):
+            return
+        bad = {f.input for f in faults}
+        fresh = [
+            (name, scan)
+            for name, scan in (("scan", inputs.scan), ("rear_scan", inputs.rear_scan))
+            if scan is not None and name not in bad and name in self._laser_pose_base
+        ]
+        if not fresh:
+            return
+        pose_odom = np.asarray(inputs.odometry.pose_odom, dtype=np.float64)
+        c, s = math.cos(pose_odom[2]), math.sin(pose_odom[2])
+        observations = []
+        for name, scan in fresh:
+            lp = self._laser_pose_base[name]
+            xy = pose_odom[:2] + np.array([c * lp[0] - s * lp[1], s * lp[0] + c * lp[1]])
+            observations.append((scan, np.array([xy[0], xy[1], pose_odom[2] + lp[2]])))
+        self.costmap.update_from_scans(observations, pose_odom)
+        if self.field_model is not None:
+            T_board_end = board_pose = None
+            if "joints" not in bad:  # no kinematics, no human mask (fail-safe)
+                q_arm = np.asarray(inputs.joints.positions_rad, dtype=np.float64)
+                T_board_end = self.robot_model.frame_pose_base(q_arm, "board_end")
+                board_pose = self._board_pose_base(q_arm)
+            for name, scan in fresh:
+                self.field_model.ingest_scan(scan, pose_odom, self._laser_pose_base[name], T_board_end, board_pose)
+        for name, scan in fresh:
+            if name == "scan":
+                self._last_scan_stamp_s = float(scan.stamp_s)
+                self._expected_beams = int(np.asarray(scan.ranges_m).size)
 
     def _scan_staleness(
         self, inputs: ControllerInputs, faults: list[InputFault]

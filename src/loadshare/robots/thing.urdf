@@ -13,6 +13,7 @@
   - base_link: Ridgeback centre at floor height. Chassis 0.960 x 0.793 x 0.296 m, 135 kg; the collision
     box spans z in [0.02, 0.296] (2 cm of wheel clearance below), its inertia is that of the box.
   - laser: Hokuyo UST-10LX measuring frame, front centre (0.393, 0, 0.233) in base_link; no geometry.
+  - rear_laser: the optional rear LIDAR (the Ridgeback takes one), (-0.393, 0, 0.233), yaw pi, facing back.
     It lies inside the chassis collision box (the real scanner sits in a front cut-out), so a
     simulated scan must exclude the base_link body from its rays.
   - arm_mount (fixed joint base_link -> arm_base_link): (0, 0, 0.30) m, yaw pi (thesis fn. to 6.6).
@@ -105,6 +106,12 @@
     <parent link="base_link"/>
     <child link="laser"/>
     <origin xyz="0.393 0 0.233" rpy="0 0 0"/>
+  </joint>
+  <link name="rear_laser"/>
+  <joint name="rear_laser_joint" type="fixed">
+    <parent link="base_link"/>
+    <child link="rear_laser"/>
+    <origin xyz="-0.393 0 0.233" rpy="0 0 3.141592653589793"/>
   </joint>
   <joint name="arm_mount" type="fixed">
     <parent link="base_link"/>

@@ -1,0 +1,251 @@
+"""Compare obstacle models on the same scenarios: a side-by-side table and overlaid plots (issue 6).
+
+:func:`compare` runs every scenario once per controller (the obstacle model, ``obstacle.model``:
+``thesis`` or ``field``) with the same seed, so sensor noise and the human are identical, and
+collects the SPEC §9 metrics of each run. With an output folder it writes::
+
+    OUT/compare.md                      side-by-side Markdown table: rows scenarios, columns metrics
+                                        per controller
+    OUT/compare.json                    {"results": [{"scenario", "controller", <metrics>}, ...]}
+    OUT/<scenario>/<controller>/        recording.npz and metrics.json of each run
+    OUT/<scenario>_trajectories.png     base paths of every controller over the obstacles
+    OUT/<scenario>_lateral_velocity.png base velocity along base_link y against time
+
+Besides the SPEC §9 keys each row carries ``final_status`` (the controller status of the last
+control step) and ``blocked_at_end`` (that status is ``blocked``), which the dead-end target reads.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import typing
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.lines import Line2D
+
+from loadshare.params import ControllerParams, ObstacleModel, require_choice, write_text_atomic
+from loadshare.report.plots import new_figure, save_figure
+from loadshare.report.rundata import RunData, load_run, obstacle_outline_m
+from loadshare.sim.metrics import METRIC_KEYS
+from loadshare.sim.runner import run_scenario
+from loadshare.sim.scenario import load_scenario
+
+CONTROLLERS: tuple[str, ...] = typing.get_args(ObstacleModel)
+DEFAULT_SCENARIOS: tuple[str, ...] = ("passage_090", "passage_100", "passage_110", "passage_120", "doorway_offset",
+                                      "wall_face", "u_trap", "corner", "cluttered")
+TABLE_FILE = "compare.md"
+JSON_FILE = "compare.json"
+COLORS = {"thesis": "#d62728", "field": "#1f4fd6"}
+ProgressCallback = Callable[[str, str], None]
+
+
+def controller_params(controller: str, base: ControllerParams | None = None) -> ControllerParams:
+    """``base`` (default: the defaults) with the obstacle model ``controller``.
+
+    Raises:
+        ParameterError: ``controller`` is not one of :data:`CONTROLLERS`.
+    """
+    name = require_choice("controller", controller, CONTROLLERS)
+    p = base if base is not None else ControllerParams()
+    return dataclasses.replace(p, obstacle=dataclasses.replace(p.obstacle, model=name))  # type: ignore[arg-type]
+
+
+def _status_keys(status: np.ndarray) -> dict[str, Any]:
+    final = str(status[-1]) if status.size else ""
+    return {"final_status": final, "blocked_at_end": final == "blocked"}
+
+
+def compare(
+    scenarios: Sequence[str] | None = None,
+    controllers: Sequence[str] = ("thesis", "field"),
+    out_dir: str | os.PathLike[str] | None = None,
+    seed: int = 0,
+    *,
+    base_params: ControllerParams | None = None,
+    progress: ProgressCallback | None = None,
+    plots: bool = True,
+) -> dict[str, Any]:
+    """Run each scenario with each controller on the same seed and collect their metrics.
+
+    Args:
+        scenarios: built-in names or scenario files (default :data:`DEFAULT_SCENARIOS`).
+        controllers: obstacle models to compare, each one of :data:`CONTROLLERS`.
+        out_dir: where to write the table, the JSON, the runs and the plots (nothing is written
+            when None).
+        seed: noise seed shared by every run.
+        base_params: parameters of every run before the obstacle model and the scenario's overrides
+            are applied (defaults when None).
+        progress: called as ``progress(scenario, controller)`` before each run.
+        plots: draw the overlaid plots (only with ``out_dir``).
+
+    Returns:
+        ``{"results": [{"scenario": …, "controller": …, <metrics>}, …]}`` in scenario-major order.
+
+    Raises:
+        ParameterError: an unknown scenario or controller (before anything runs).
+    """
+    names = list(DEFAULT_SCENARIOS if scenarios is None else scenarios)
+    params = {c: controller_params(c, base_params) for c in controllers}
+    loaded = [load_scenario(n) for n in names]
+    out = None if out_dir is None else Path(out_dir)
+    rows: list[dict[str, Any]] = []
+    for sc in loaded:
+        runs: dict[str, RunData] = {}
+        for ctl, p in params.items():
+            if progress is not None:
+                progress(sc.name, ctl)
+            run_dir = None if out is None else out / sc.name / ctl
+            res = run_scenario(sc, p, seed=seed, out_dir=run_dir, record_scans=False)
+            row = {"scenario": sc.name, "controller": ctl}
+            row.update({k: v for k, v in res.metrics.items() if k not in ("scenario", "controller")})
+            row.update(_status_keys(res.recording["status"]))
+            rows.append(row)
+            runs[ctl] = load_run(res)
+        if out is not None and plots:
+            write_compare_plots(sc.name, runs, out)
+    results = {"results": rows}
+    if out is not None:
+        write_text_atomic(out / JSON_FILE, json.dumps(_json_clean(results), indent=2) + "\n")
+        write_text_atomic(out / TABLE_FILE, markdown_table(rows, list(params)))
+    return results
+
+
+def _json_clean(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _json_clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_clean(v) for v in obj]
+    return obj
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        if not math.isfinite(v):
+            return "–"
+        return f"{v:.4f}" if abs(v) < 1.0 else f"{v:.3g}" if abs(v) >= 1000 else f"{v:.2f}"
+    return str(value)
+
+
+def markdown_table(rows: Sequence[Mapping[str, Any]], controllers: Sequence[str],
+                   metrics: Sequence[str] | None = None) -> str:
+    """The side-by-side table: one row per scenario, one column per (metric, controller).
+
+    Args:
+        rows: result rows as returned by :func:`compare`.
+        controllers: the controllers, in column order.
+        metrics: metric keys to show (default: the SPEC §9 keys, then ``blocked_at_end``).
+    """
+    keys = list(metrics) if metrics is not None else [k for k in METRIC_KEYS if k not in ("scenario", "controller")]
+    if metrics is None:
+        keys.append("blocked_at_end")
+    by = {(r["scenario"], r["controller"]): r for r in rows}
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    header = ["scenario"] + [f"{k} ({c})" for k in keys for c in controllers]
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join(["---"] + ["--:"] * (len(header) - 1)) + "|"]
+    for s in scenarios:
+        cells = [s] + [_cell(by.get((s, c), {}).get(k)) for k in keys for c in controllers]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+# --------------------------------------------------------------------------------------------------
+# overlaid plots
+# --------------------------------------------------------------------------------------------------
+@dataclass
+class ComparePlot:
+    """What a comparison plot drew.
+
+    Attributes:
+        ax: the axes.
+        lines: one line per controller.
+        obstacles: the obstacle outlines drawn (trajectory plot only).
+    """
+
+    ax: Axes
+    lines: dict[str, Line2D]
+    obstacles: list[Line2D] = dataclasses.field(default_factory=list)
+
+
+def _axes(ax: Axes | None, width_in: float, height_in: float) -> Axes:
+    return ax if ax is not None else new_figure(width_in, height_in).add_subplot()
+
+
+def plot_compare_trajectories(runs: Mapping[str, object], *, ax: Axes | None = None) -> ComparePlot:
+    """Top-down base paths of several runs of one scenario over its obstacles (at t = 0).
+
+    Args:
+        runs: controller name → a run (anything :func:`loadshare.report.rundata.load_run` reads).
+        ax: axes to draw into (a new figure when None).
+    """
+    ax = _axes(ax, 8.0, 5.0)
+    data = {k: load_run(v) for k, v in runs.items()}
+    drawn: list[Line2D] = []
+    first = next(iter(data.values()), None)
+    for ob in (first.meta.get("obstacles", []) if first is not None else []):
+        outline = obstacle_outline_m(ob["shape"], np.asarray(ob["center_m"]), float(ob["yaw_rad"]),
+                                     ob["half_extents_m"])
+        closed = np.vstack([outline, outline[:1]])
+        drawn.extend(ax.plot(closed[:, 0], closed[:, 1], color="#8c6d46", lw=1.2))
+    lines: dict[str, Line2D] = {}
+    for name, run in data.items():
+        pose = np.asarray(run["base_pose_odom"])
+        (lines[name],) = ax.plot(pose[:, 0], pose[:, 1], color=COLORS.get(name), lw=1.5, label=name)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="best")
+    ax.grid(True, alpha=0.3)
+    return ComparePlot(ax=ax, lines=lines, obstacles=drawn)
+
+
+def plot_compare_lateral_velocity(runs: Mapping[str, object], *, ax: Axes | None = None) -> ComparePlot:
+    """Base velocity along ``base_link`` y against time for several runs of one scenario.
+
+    Args:
+        runs: controller name → a run.
+        ax: axes to draw into (a new figure when None).
+    """
+    ax = _axes(ax, 8.0, 3.5)
+    lines: dict[str, Line2D] = {}
+    for name, src in runs.items():
+        run = load_run(src)
+        (lines[name],) = ax.plot(np.asarray(run["t_s"]), np.asarray(run["base_twist_base"])[:, 1],
+                                 color=COLORS.get(name), lw=1.0, label=name)
+    ax.axhline(0.0, color="0.5", lw=0.6)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("v_y base [m/s]")
+    ax.legend(loc="best")
+    ax.grid(True, alpha=0.3)
+    return ComparePlot(ax=ax, lines=lines)
+
+
+def write_compare_plots(scenario: str, runs: Mapping[str, object], out_dir: str | os.PathLike[str]) -> list[Path]:
+    """Write ``<scenario>_trajectories.png`` and ``<scenario>_lateral_velocity.png`` into ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    plotters = (("trajectories", plot_compare_trajectories), ("lateral_velocity", plot_compare_lateral_velocity))
+    for suffix, fn in plotters:
+        plot = fn(runs)
+        plot.ax.set_title(f"{scenario}: {', '.join(runs)}")
+        fig = plot.ax.get_figure()
+        assert fig is not None
+        written.append(save_figure(fig, out / f"{scenario}_{suffix}.png", dpi=110))  # type: ignore[arg-type]
+    return written

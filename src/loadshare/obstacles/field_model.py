@@ -1,0 +1,112 @@
+"""The ``field`` obstacle model as the controller uses it: memory, human mask, field, direction.
+
+One object per controller. Per scan (front and rear LIDAR alike) :meth:`FieldObstacleModel.ingest_scan`
+fuses the scan into the odom-frame memory with the human masked, and hands the remembered points to
+the field. Per control step :meth:`FieldObstacleModel.step` returns F_obs (fx, fy, tau_z) including
+the direction proposal's tangential push, whether the pull is blocked, and the speed cap toward
+never-seen space. See ``docs/field.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from loadshare.io_types import FloatArray, ScanInput
+from loadshare.obstacles.direction import DirectionProposal
+from loadshare.obstacles.field import ObstacleField
+from loadshare.obstacles.human_mask import human_keep_mask, human_position_odom
+from loadshare.obstacles.memory import ObstacleMemory
+from loadshare.params import FieldParams
+
+
+@dataclass(frozen=True)
+class FieldStep:
+    """The field model's output of one control step.
+
+    Attributes:
+        wrench_obs: (3,) [N, N, N·m] F_obs on the base in ``base_link`` axes (field + proposal).
+        blocked: the pull runs into a dead end (no free side).
+        clearance_m: smallest clearance of base (and board) to the remembered points [m].
+    """
+
+    wrench_obs: FloatArray
+    blocked: bool
+    clearance_m: float
+
+
+def planar_pose_of(T_base_frame: FloatArray) -> FloatArray:
+    """(x, y, yaw) of a frame given as a 4×4 pose in ``base_link``."""
+    return np.array([T_base_frame[0, 3], T_base_frame[1, 3], math.atan2(T_base_frame[1, 0], T_base_frame[0, 0])])
+
+
+class FieldObstacleModel:
+    """Memory + human mask + smooth footprint field + direction proposal.
+
+    Args:
+        params: the field group of the parameters.
+        half_extents_m: base footprint half sides [m].
+        board_length_m: carried board length [m].
+    """
+
+    def __init__(self, params: FieldParams, half_extents_m: tuple[float, float], board_length_m: float) -> None:
+        self.params = params
+        self.memory = ObstacleMemory(params, half_extents_m)
+        self.field = ObstacleField(params, half_extents_m, board_length_m)
+        self.direction = DirectionProposal(params, half_extents_m, board_length_m)
+        self._points_odom: FloatArray = np.zeros((0, 2))
+
+    @property
+    def points_odom(self) -> FloatArray:
+        """(N, 2) remembered obstacle points with the human masked [m] (for the safety filter)."""
+        return self._points_odom
+
+    def ingest_scan(
+        self,
+        scan: ScanInput,
+        pose_odom: FloatArray,
+        laser_pose_base: FloatArray,
+        T_base_board_end: FloatArray | None,
+        board_pose_base: FloatArray | None,
+    ) -> None:
+        """Fuse one scan into the memory and refresh the field's point set.
+
+        Args:
+            scan: the LaserScan.
+            pose_odom: (3,) base pose when the scan was taken.
+            laser_pose_base: (3,) that LIDAR's (x, y, yaw) in ``base_link``.
+            T_base_board_end: (4, 4) ``board_end`` in ``base_link``, or None without valid arm
+                kinematics: then nothing is masked (fail-safe).
+            board_pose_base: (3,) board frame in ``base_link`` or None.
+        """
+        human = human_position_odom(pose_odom, T_base_board_end, self.params.human_offset_m)
+        self.memory.insert_scan(scan, pose_odom, laser_pose_base, human)
+        pts, conf = self.memory.points(scan.stamp_s)
+        keep = human_keep_mask(pts, human, self.params.human_mask_radius_m)
+        self._points_odom = pts[keep]
+        self.field.update(self._points_odom, pose_odom, conf[keep], board_pose_base)
+
+    def step(
+        self, pose_odom: FloatArray, wrench_ext: FloatArray, dt_s: float, board_pose_base: FloatArray | None
+    ) -> FieldStep:
+        """F_obs of one control step (thesis (6.3) rows x, y, rz)."""
+        f = self.field.query(pose_odom, dt_s, board_pose_base)
+        wrench = f.wrench_obs
+        blocked = False
+        if self.params.direction_enabled:
+            d = self.direction.update(pose_odom, wrench_ext, self._points_odom, dt_s, board_pose_base)
+            wrench = wrench + d.wrench_tangential
+            blocked = bool(d.blocked)
+        return FieldStep(wrench_obs=wrench, blocked=blocked, clearance_m=float(f.clearance_m))
+
+    def speed_cap_mps(self, pose_odom: FloatArray, twist_base: FloatArray, t_s: float, max_speed_mps: float) -> float:
+        """Planar speed cap for moving toward never-seen space [m/s]."""
+        return self.memory.speed_cap_mps(pose_odom, twist_base, t_s, max_speed_mps)
+
+    def reset(self) -> None:
+        """Forget the memory and the filters."""
+        self.memory.reset()
+        self.field.reset()
+        self._points_odom = np.zeros((0, 2))

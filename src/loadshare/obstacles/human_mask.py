@@ -1,0 +1,86 @@
+"""Mask the human partner out of the obstacle points, with a fail-safe.
+
+The LIDAR sees the partner's legs at the far end of the board. Where they stand follows from the arm
+kinematics and the board length: the ``board_end`` frame, plus the body's stand-off along the board.
+Points within a radius of that position are dropped so the partner never repels the robot. Without
+a valid kinematic estimate nothing is masked (the partner then counts as an obstacle, which is safe).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from loadshare.io_types import FloatArray
+
+
+def human_position_odom(pose_odom: ArrayLike, T_base_board_end: ArrayLike | None,
+                        offset_m: float = 0.0) -> FloatArray | None:
+    """Where the human stands, from the base pose and the ``board_end`` frame.
+
+    Args:
+        pose_odom: (3,) base pose (x, y, yaw) in ``odom`` [m, m, rad].
+        T_base_board_end: (4, 4) pose of ``board_end`` in ``base_link`` (arm kinematics), or None.
+        offset_m: the body centre lies this far beyond ``board_end`` along the board's x axis [m].
+
+    Returns:
+        (2,) position in ``odom`` [m], or None when the inputs are missing or not finite.
+    """
+    if T_base_board_end is None:
+        return None
+    pose = np.asarray(pose_odom, dtype=np.float64)
+    T = np.asarray(T_base_board_end, dtype=np.float64)
+    if pose.shape != (3,) or T.shape != (4, 4) or not (np.all(np.isfinite(pose)) and np.all(np.isfinite(T))):
+        return None
+    axis = T[:2, 0]
+    n = math.hypot(axis[0], axis[1])
+    p_base = T[:2, 3] + (offset_m * axis / n if n > 1e-9 else 0.0)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return np.array([pose[0] + c * p_base[0] - s * p_base[1], pose[1] + s * p_base[0] + c * p_base[1]])
+
+
+def human_keep_mask(points_odom: ArrayLike, human_xy_odom: ArrayLike | None, radius_m: float) -> NDArray[np.bool_]:
+    """True for every point to keep: farther than ``radius_m`` from the human (all True without one).
+
+    Args:
+        points_odom: (N, 2) obstacle points [m].
+        human_xy_odom: (2,) human position [m], or None (no kinematics: keep everything).
+        radius_m: mask radius [m].
+    """
+    pts = np.asarray(points_odom, dtype=np.float64).reshape(-1, 2)
+    if human_xy_odom is None:
+        return np.ones(len(pts), dtype=bool)
+    h = np.asarray(human_xy_odom, dtype=np.float64).ravel()
+    if h.shape != (2,) or not np.all(np.isfinite(h)) or not math.isfinite(radius_m) or radius_m <= 0.0:
+        return np.ones(len(pts), dtype=bool)
+    rel = pts - h
+    return np.asarray(np.einsum("ij,ij->i", rel, rel) > radius_m * radius_m)
+
+
+def mask_human(points_odom: ArrayLike, board_end_xy_odom: ArrayLike | None, radius_m: float, *,
+               board_axis_xy_odom: ArrayLike | None = None, offset_m: float = 0.0) -> FloatArray:
+    """The obstacle points without the human partner.
+
+    Args:
+        points_odom: (N, 2) obstacle points [m].
+        board_end_xy_odom: (2,) ``board_end`` position in ``odom`` [m], or None (no kinematics:
+            nothing is removed).
+        radius_m: mask radius around the human [m].
+        board_axis_xy_odom: (2,) direction of the board toward the human, for ``offset_m``.
+        offset_m: the mask centre lies this far beyond ``board_end`` along the board [m].
+
+    Returns:
+        (M, 2) the kept points, in their original order.
+    """
+    pts = np.asarray(points_odom, dtype=np.float64).reshape(-1, 2)
+    centre: FloatArray | None = None
+    if board_end_xy_odom is not None:
+        centre = np.asarray(board_end_xy_odom, dtype=np.float64).ravel().copy()
+        if board_axis_xy_odom is not None and offset_m != 0.0 and centre.shape == (2,):
+            axis = np.asarray(board_axis_xy_odom, dtype=np.float64).ravel()
+            n = float(np.hypot(axis[0], axis[1])) if axis.shape == (2,) else 0.0
+            if n > 1e-9 and math.isfinite(n):
+                centre = centre + offset_m * axis / n
+    return pts[human_keep_mask(pts, centre, radius_m)]

@@ -1,0 +1,56 @@
+"""Human mask: the partner's legs are removed from the obstacle points, nothing else; fail-safe."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from loadshare.kinematics import RobotModel
+from loadshare.obstacles.human_mask import human_keep_mask, human_position_odom, mask_human
+from loadshare.params import FieldParams
+
+
+def leg_points(centre: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """LIDAR returns on two leg capsules (radius 0.07 m, 0.22 m apart) facing the robot."""
+    out = []
+    for side in (-0.11, 0.11):
+        a = rng.uniform(math.pi / 2, 3 * math.pi / 2, 30)
+        out.append(centre + np.array([0.0, side]) + 0.07 * np.column_stack([np.cos(a), np.sin(a)]))
+    return np.vstack(out)
+
+
+def test_the_mask_removes_the_human_and_nothing_else() -> None:
+    rng = np.random.default_rng(0)
+    p = FieldParams()
+    board_end = np.array([1.91, 0.0])
+    human = board_end + np.array([p.human_offset_m, 0.0])
+    legs = leg_points(human, rng)
+    wall = np.column_stack([np.linspace(-1.0, 4.0, 101), np.full(101, 0.8)])  # 0.8 m to the side
+    box = np.array([[3.2, -0.3], [3.2, 0.3], [3.5, 0.0]])  # behind the human, beyond the radius
+    pts = np.vstack([wall, legs, box])
+    kept = mask_human(pts, board_end, p.human_mask_radius_m, board_axis_xy_odom=np.array([1.0, 0.0]),
+                      offset_m=p.human_offset_m)
+    np.testing.assert_array_equal(kept, np.vstack([wall, box]))
+
+
+@pytest.mark.parametrize("board_end", [None, np.array([np.nan, 0.0]), np.array([1.0, 2.0, 3.0])])
+def test_without_kinematics_nothing_is_removed(board_end: np.ndarray | None) -> None:
+    pts = np.array([[1.9, 0.0], [2.2, 0.1], [0.0, 3.0]])
+    np.testing.assert_array_equal(mask_human(pts, board_end, 0.45), pts)
+    assert human_keep_mask(pts, board_end, 0.45).all()
+    assert human_position_odom(np.zeros(3), None) is None
+    assert human_position_odom(np.zeros(3), np.full((4, 4), np.nan)) is None
+
+
+def test_the_human_position_follows_the_board_end_frame_and_the_base_pose() -> None:
+    model = RobotModel()
+    q_arm = model.nominal_arm_configuration()
+    T = model.frame_pose_base(q_arm, "board_end")
+    assert T[0, 3] == pytest.approx(1.0 + 0.9144, abs=1e-6)  # X_eq 1 m ahead, board along base x
+    pose = np.array([2.0, -1.0, math.pi / 2])
+    xy = human_position_odom(pose, T, offset_m=0.35)
+    assert xy is not None
+    # facing +y in odom: the human stands (1.9144 + 0.35) m along odom y from the base
+    np.testing.assert_allclose(xy, [2.0 - T[1, 3], -1.0 + 1.9144 + 0.35], atol=1e-6)
