@@ -511,19 +511,19 @@ class FieldParams:
     """Footprint-aware obstacle field (``obstacle.model: field``, issue 6; see docs/field.md).
 
     The potential of a clearance d is U(d) = F0·d0/(p+1)·(1 − d/d0)^(p+1) for 0 ≤ d < d0 (zero,
-    with zero slope, at d0; linear beyond contact), blended over the points by soft-min weights
-    exp(−d/τ).
-    The group also holds the obstacle memory, the human mask and the direction proposal.
+    with zero slope, at d0; linear beyond contact), averaged over the points with tapered soft-min
+    weights exp(−d/τ). The group also holds the obstacle memory, the human mask and the direction
+    proposal.
     """
 
     influence_m: float = 0.25  # [m] d0: clearance where the potential and its slope reach zero
     contact_force_n: float = 20.0  # [N] F0: barrier force at zero clearance (held beyond contact)
     barrier_exponent: float = 2.0  # [-] p: the force is F0·(1 − d/d0)^p
-    temperature_m: float = 0.08  # [m] τ of the soft-min weights exp(−d/τ) blending the points
+    temperature_m: float = 0.14  # [m] τ of the soft-min weights exp(−d/τ) blending the points
     ignore_inside_m: float = 0.10  # [m] points deeper inside a footprint than this are self-returns
     include_board: bool = True  # [-] add the carried board's rectangle (from grasp along the board)
     board_width_m: float = 0.10  # [m] board section across its length (SPEC §4)
-    select_margin_m: float = 0.15  # [m] points kept at update() beyond the reach of the potential
+    select_margin_m: float = 0.15  # [m] points kept at update() beyond the field's reach (motion per scan)
     lowpass_cutoff_hz: float = 5.0  # [Hz] first-order low-pass of the output wrench; 0 disables it
     rate_limit_force_nps: float = 200.0  # [N/s] slew limit of fx and fy; 0 disables it
     rate_limit_torque_nmps: float = 100.0  # [N·m/s] slew limit of tau_z; 0 disables it
@@ -539,7 +539,7 @@ class FieldParams:
     beam_window: int = 4  # [beams] half-width of the edge-preserving range smoothing; 0 disables it
     beam_edge_m: float = 0.12  # [m] neighbouring beams differing more in range are not averaged
     known_resolution_m: float = 0.10  # [m] cell size of the seen/unknown grid
-    known_range_m: float = 3.0  # [m] cells within this range of a LIDAR are marked seen
+    known_range_m: float = 2.5  # [m] cells within this range of a LIDAR are marked seen
     unknown_speed_mps: float = 0.15  # [m/s] speed cap for motion toward never-seen space
     unknown_lookahead_m: float = 0.6  # [m] depth ahead of the footprint checked for unknown space
     human_offset_m: float = 0.35  # [m] human body centre beyond board_end, along the board
