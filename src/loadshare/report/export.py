@@ -49,6 +49,7 @@ import numpy as np
 
 from loadshare.errors import ParameterError
 from loadshare.io_types import StatusCode
+from loadshare.kinematics import ARM_JOINT_NAMES
 from loadshare.report.atomic import atomic_path
 from loadshare.report.costmap_replay import CostmapReplay
 from loadshare.report.rundata import RunData, load_run
@@ -57,14 +58,7 @@ Format = Literal["mcap", "bag"]
 FORMATS: tuple[str, ...] = ("mcap", "bag")
 OUT_FILES = {"mcap": "run.mcap", "bag": "run.bag"}
 CONTROLLER_NODE = "/loadshare_node"
-JOINT_NAMES = (
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-)
+JOINT_NAMES: tuple[str, ...] = ARM_JOINT_NAMES
 STATUS_NAME = "loadshare: controller"  # as loadshare.ros.status
 _WARN_CODES = {
     StatusCode.SLOWING_FOR_OBSTACLE.value,

@@ -23,6 +23,7 @@ from typing import Any, Literal
 import yaml
 
 from loadshare.errors import ParameterError
+from loadshare.kinematics import ARM_JOINT_NAMES
 from loadshare.params import ControllerParams, from_dict, require_choice, require_scalar
 
 ArmCommand = Literal["velocity", "position", "action", "both"]
@@ -32,14 +33,7 @@ LoopTrigger = Literal["timer", "wrench"]
 _NAME_RE = re.compile(r"^[~/]?[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*$")
 _FRAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_/]*$")
 
-DEFAULT_JOINT_NAMES: tuple[str, ...] = (
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-)
+DEFAULT_JOINT_NAMES: tuple[str, ...] = ARM_JOINT_NAMES
 
 
 def _set(obj: object, name: str, value: object) -> None:
