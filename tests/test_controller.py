@@ -9,7 +9,7 @@ import pytest
 
 from loadshare.controller import Controller
 from loadshare.io_types import ControllerInputs, StatusCode
-from loadshare.params import ControllerParams, WrenchParams
+from loadshare.params import ControllerParams, SafetyParams, WrenchParams
 from loadshare.synthetic import Box2D, SyntheticBench
 
 
@@ -60,7 +60,8 @@ def test_constant_pull_in_free_space_drives_the_base_at_force_over_damping(
 
 
 def test_frontal_pull_stops_in_front_of_the_box(controller_factory) -> None:
-    controller, bench = controller_factory()
+    # The thesis chain alone (safety filter off, as in the thesis): the obstacle force stops it.
+    controller, bench = controller_factory(ControllerParams(safety=SafetyParams(enabled=False)))
     bench.boxes = [Box2D((2.5, 0.0), (0.356, 0.356))]
     run(controller, bench, 0.1)
     bench.wrench_human_grasp = np.array([6.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # the `frontal` pull
@@ -72,6 +73,19 @@ def test_frontal_pull_stops_in_front_of_the_box(controller_factory) -> None:
     # At rest (6.3) reduces to K X_error + F_obs = 0 and (6.4) to K X_error = F_ext: F_obs = −F_ext.
     deadband = controller.params.wrench.deadband_force_n
     assert cmds[-1].signals.wrench_obs[0] == pytest.approx(-(6.0 - deadband), abs=0.05)
+
+
+def test_with_the_safety_filter_a_strong_pull_still_stops_short_of_the_box(controller_factory) -> None:
+    # 30 N overcomes the bounded thesis repulsion (SPEC §8); the hard safety layer must not.
+    controller, bench = controller_factory()
+    bench.boxes = [Box2D((2.5, 0.0), (0.356, 0.356))]
+    run(controller, bench, 0.1)
+    bench.wrench_human_grasp = np.array([30.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    cmds = run(controller, bench, 15.0)
+    d_stop = controller.params.safety.d_stop_m
+    assert bench.footprint_clearance_m() >= d_stop - 0.03  # d_stop within one costmap cell
+    assert abs(cmds[-1].twist_base[0]) < 1e-3
+    assert cmds[-1].status.code == StatusCode.STOPPED_FOR_OBSTACLE
 
 
 def _with(inputs: ControllerInputs, **changes) -> ControllerInputs:
@@ -91,7 +105,7 @@ def _with(inputs: ControllerInputs, **changes) -> ControllerInputs:
         "scan_wrong_beams",
     ],
 )
-def test_bad_input_commands_zero_motion_and_names_the_input(controller_factory, case: str) -> None:
+def test_bad_input_brings_the_robot_to_a_controlled_stop_and_names_the_input(controller_factory, case: str) -> None:
     controller, bench = controller_factory()
     run(controller, bench, 0.2)
     bench.wrench_human_grasp = np.array([20.0, 5.0, 0.0, 0.0, 0.0, 1.0])
@@ -126,12 +140,25 @@ def test_bad_input_commands_zero_motion_and_names_the_input(controller_factory, 
     else:
         bad = _with(good, scan=dataclasses.replace(good.scan, ranges_m=np.ones(100)))
         name = "scan"
-    cmd = controller.step(bad, 0.01)
-    assert cmd.status.is_fault
-    assert name in cmd.status.inputs
-    assert "\n" not in cmd.status.message
+    limits = controller.params.limits
+    previous = controller.limiter.previous_twist.copy()
+    assert np.hypot(*previous[:2]) > 0.1  # it was moving
+    # A controlled stop: the command decelerates within the limits, reaches zero, then holds.
+    speeds = []
+    for _ in range(60):
+        cmd = controller.step(bad, 0.01)
+        assert cmd.status.is_fault
+        assert name in cmd.status.inputs
+        assert "\n" not in cmd.status.message
+        assert np.all(np.isfinite(cmd.twist_base)) and np.all(np.isfinite(cmd.joint_velocities_radps))
+        assert np.all(np.isfinite(cmd.joint_positions_target_rad))
+        dv = np.hypot(*(cmd.twist_base[:2] - previous[:2]))
+        assert dv <= limits.base_accel_mps2 * 0.01 + 1e-9
+        assert abs(cmd.twist_base[2] - previous[2]) <= limits.base_yaw_accel_radps2 * 0.01 + 1e-9
+        speeds.append(np.hypot(*cmd.twist_base[:2]))
+        previous = cmd.twist_base
+    assert np.all(np.diff(speeds) <= 1e-12)
     assert np.all(cmd.twist_base == 0.0) and np.all(cmd.joint_velocities_radps == 0.0)
-    assert np.all(np.isfinite(cmd.joint_positions_target_rad))
     # Fresh good data resumes motion.
     for _ in range(5):
         cmd = controller.step(bench.inputs(with_scan=True), 0.01)

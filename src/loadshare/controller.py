@@ -21,6 +21,7 @@ import numpy as np
 from loadshare.admittance import TwoMassAdmittance, equilibrium_pose_base, x_error_from_poses
 from loadshare.costmap import Costmap
 from loadshare.errors import InputError
+from loadshare.footprint import footprint_half_extents
 from loadshare.ik import TaskPriorityIK
 from loadshare.input_check import InputFault, check_inputs
 from loadshare.io_types import (
@@ -33,14 +34,19 @@ from loadshare.io_types import (
     StatusCode,
 )
 from loadshare.kinematics import RobotModel
-from loadshare.footprint import footprint_half_extents
 from loadshare.obstacles.field_model import FieldObstacleModel, planar_pose_of
 from loadshare.obstacles.thesis_force import thesis_obstacle_force
 from loadshare.params import ControllerParams
 from loadshare.rotations import matrix_from_rotvec, rotvec_from_matrix
+from loadshare.safety.filter import SafetyFilter
+from loadshare.safety.limits import CommandLimiter, bound_ee_offset, joint_targets
+from loadshare.safety.param_check import require_stable
 from loadshare.wrench import WrenchPipeline
 
-_MAX_TARGET_LEAD_RAD = 0.05  # [rad] how far a streamed joint target may run ahead of the measurement
+_LETHAL = 254  # costmap_2d LETHAL_OBSTACLE
+_MAX_TARGET_LEAD_RAD = (
+    0.05  # [rad] how far a streamed joint target may run ahead of the measurement
+)
 _FAULT_ORDER = (
     StatusCode.INVALID_INPUT,
     StatusCode.STALE_INPUT,
@@ -61,6 +67,9 @@ class Controller:
         self, params: ControllerParams | None = None, robot_model: RobotModel | None = None
     ) -> None:
         self.params = params if params is not None else ControllerParams()
+        require_stable(
+            self.params
+        )  # unstable admittance at this rate: ParameterError naming the field
         self.robot_model = robot_model if robot_model is not None else RobotModel(self.params.robot)
         self.wrench_pipeline = WrenchPipeline(self.params.wrench)
         self.admittance = TwoMassAdmittance(self.params.admittance)
@@ -70,15 +79,23 @@ class Controller:
         self.p_eq_base, self.R_eq_base = equilibrium_pose_base(
             self.params.admittance, self.params.robot
         )
-        self._laser_pose_base = {"scan": planar_pose_of(self.robot_model.frame_pose_base(np.zeros(6), "laser"))}
+        self._laser_pose_base = {
+            "scan": planar_pose_of(self.robot_model.frame_pose_base(np.zeros(6), "laser"))
+        }
         if "rear_laser" in self.robot_model.frame_names:
             rear = self.robot_model.frame_pose_base(np.zeros(6), "rear_laser")
             self._laser_pose_base["rear_scan"] = planar_pose_of(rear)
+        half_extents = footprint_half_extents(self.params.costmap.footprint_m)
+        self.safety_filter: SafetyFilter | None = None
+        if self.params.safety.enabled:
+            self.safety_filter = SafetyFilter(self.params.safety, self.params.limits, half_extents)
+        self.limiter = CommandLimiter(self.params.limits, self.params.ik.limit_margin_rad)
+        self._scan_points_odom: dict[str, FloatArray] = {}
         self.field_model: FieldObstacleModel | None = None
         if self.params.obstacle.model == "field":
             self.field_model = FieldObstacleModel(
                 self.params.field_model,
-                footprint_half_extents(self.params.costmap.footprint_m),
+                half_extents,
                 self.params.robot.board_length_m,
             )
         self._enabled = True
@@ -102,8 +119,12 @@ class Controller:
             self._tare_requested = True
             return
         if q_arm is None:
-            raise InputError("tare: q_arm must be given with wrench_ft (the payload weight depends on it)")
-        T_base_ft = self.robot_model.frame_pose_base(np.asarray(q_arm, dtype=np.float64), "ft_sensor")
+            raise InputError(
+                "tare: q_arm must be given with wrench_ft (the payload weight depends on it)"
+            )
+        T_base_ft = self.robot_model.frame_pose_base(
+            np.asarray(q_arm, dtype=np.float64), "ft_sensor"
+        )
         self.wrench_pipeline.tare(np.asarray(wrench_ft, dtype=np.float64), T_base_ft[:3, :3])
         self._tare_requested = False
 
@@ -143,6 +164,7 @@ class Controller:
         """
         if not isinstance(dt_s, (int, float)) or not math.isfinite(dt_s):
             dt_s = self.params.dt_s  # a broken clock is not a reason to integrate garbage
+        dt_used = min(max(dt_s, self.params.admittance.dt_min_s), self.params.admittance.dt_max_s)
         faults = check_inputs(inputs, self.params.watchdog, self._expected_beams)
         faults += self._scan_staleness(inputs, faults)
         if not faults and self._last_t_s is not None and inputs.t_s < self._last_t_s:
@@ -156,7 +178,7 @@ class Controller:
         # A good scan is never lost, even in a cycle that stops for another input.
         self._ingest_scans(inputs, faults)
         if faults:
-            return self._stop(inputs, faults)
+            return self._stop(inputs, faults, dt_used)
         self._last_t_s = float(inputs.t_s)
 
         q_arm = np.asarray(inputs.joints.positions_rad, dtype=np.float64)
@@ -171,8 +193,7 @@ class Controller:
         if self._tare_requested:
             self.wrench_pipeline.tare(wrench_ft, T_base_ft[:3, :3])
             self._tare_requested = False
-        adm = self.params.admittance
-        dt_filter_s = min(max(dt_s, adm.dt_min_s), adm.dt_max_s)
+        dt_filter_s = dt_used
         wres = self.wrench_pipeline.process(
             wrench_ft, T_base_ft[:3, :3], T_base_ft[:3, 3] - T_base_grasp[:3, 3], dt_filter_s
         )
@@ -188,43 +209,70 @@ class Controller:
             wrench_obs = thesis_obstacle_force(self.costmap, pose_odom, obstacle.k_obs)
 
         if wres.saturated:
-            return self._stop(
-                inputs,
-                [
-                    InputFault(
-                        StatusCode.FT_SATURATED,
-                        "wrench",
-                        "wrench: F/T reading beyond the sensor range",
-                    )
-                ],
+            saturated = InputFault(
+                StatusCode.FT_SATURATED, "wrench", "wrench: F/T reading beyond the sensor range"
             )
+            return self._stop(inputs, [saturated], dt_used)
         if not self._enabled:
-            return self._stop(inputs, [InputFault(StatusCode.DISABLED, "", "disabled")])
+            return self._stop(inputs, [InputFault(StatusCode.DISABLED, "", "disabled")], dt_used)
 
         ares = self.admittance.step(wres.wrench_grasp, wrench_obs, dt_s)
+        safety = self.params.safety
+        # The EE offset from X_eq stays inside the arm's workspace (the virtual EE slides along it).
+        bounded = bound_ee_offset(
+            ares.x_error, ares.twist_ee_rel_des, safety.max_ee_offset_m, safety.max_ee_angle_rad
+        )
         # Desired relative grasp pose from the virtual state: X_des = X_eq ⊕ X_error.
-        p_des = self.p_eq_base + ares.x_error[:3]
-        R_des = matrix_from_rotvec(ares.x_error[3:]) @ self.R_eq_base
+        p_des = self.p_eq_base + bounded.x_error[:3]
+        R_des = matrix_from_rotvec(bounded.x_error[3:]) @ self.R_eq_base
         pose_error = np.concatenate(
             [p_des - T_base_grasp[:3, 3], rotvec_from_matrix(R_des @ T_base_grasp[:3, :3].T)]
         )
         twist_base_des = ares.twist_base_des
         if self.field_model is not None:
             # Never-seen space is unknown, not free: moving toward it is slow.
-            cap = self.field_model.speed_cap_mps(pose_odom, twist_base_des, inputs.t_s, self.params.limits.base_speed_mps)
+            cap = self.field_model.speed_cap_mps(
+                pose_odom, twist_base_des, inputs.t_s, self.params.limits.base_speed_mps
+            )
             speed = math.hypot(twist_base_des[0], twist_base_des[1])
             if speed > cap:
-                twist_base_des = np.array([twist_base_des[0] * cap / speed, twist_base_des[1] * cap / speed,
-                                           twist_base_des[2]])
+                twist_base_des = np.array(
+                    [
+                        twist_base_des[0] * cap / speed,
+                        twist_base_des[1] * cap / speed,
+                        twist_base_des[2],
+                    ]
+                )
         q = np.concatenate([pose_odom, q_arm])
-        ik = self.ik.solve(q, twist_base_des, ares.twist_ee_rel_des, ares.dt_s, pose_error)
+        ik = self.ik.solve(q, twist_base_des, bounded.twist_ee_rel, dt_filter_s, pose_error)
+
+        # Hard safety layer, independent of the obstacle force: the base can always stop before d_stop.
+        status = (
+            Status(code=StatusCode.BLOCKED, message="pulled into a dead end")
+            if blocked
+            else Status()
+        )
+        twist_safe, safety_scale = ik.twist_base, ik.scale
+        if self.safety_filter is not None:
+            sres = self.safety_filter.filter(
+                ik.twist_base,
+                self._obstacle_points_base(pose_odom),
+                dt_filter_s,
+                self.limiter.previous_twist,
+            )
+            twist_safe, safety_scale = sres.twist_base, ik.scale * sres.scale
+            if sres.state != "ok" and not blocked:
+                status = Status(code=sres.status_code, message=f"safety filter: {sres.state}")
+        # Every command within the Ridgeback and UR10 limits (one factor per vector, acceleration too).
+        J_grasp = self.robot_model.arm_jacobian_base(q_arm, "grasp")
+        lc = self.limiter.limit(twist_safe, ik.joint_velocities_radps, q_arm, dt_filter_s, J_grasp)
 
         # Stream positions from the previous target, not from the (older) measured joints, so a
         # position-tracking arm is not handed a target that lags by the joint-state latency; the
         # lead over the measurement is bounded so a blocked arm does not wind the target up.
         prev = self._last_target if self._last_target is not None else q_arm
         lead = _MAX_TARGET_LEAD_RAD
-        target = np.clip(prev + ares.dt_s * ik.joint_velocities_radps, q_arm - lead, q_arm + lead)
+        target = np.clip(prev + dt_filter_s * lc.joint_velocities_radps, q_arm - lead, q_arm + lead)
         limits = self.params.limits
         target = np.clip(target, limits.joint_lower_rad, limits.joint_upper_rad)
         self._last_target = target
@@ -232,19 +280,36 @@ class Controller:
             wrench_ext=wres.wrench_grasp,
             wrench_obs=wrench_obs,
             twist_base_virtual=ares.twist_base_des,
-            twist_ee_virtual=ares.twist_ee_rel_des,
-            x_error=ares.x_error,
+            twist_ee_virtual=bounded.twist_ee_rel,
+            x_error=bounded.x_error,
             dt_s=ares.dt_s,
             dt_clamped=ares.dt_clamped,
-            safety_scale=ik.scale,
+            safety_scale=safety_scale,
         )
         return ControllerCommands(
-            twist_base=ik.twist_base,
-            joint_velocities_radps=ik.joint_velocities_radps,
+            twist_base=lc.twist_base,
+            joint_velocities_radps=lc.joint_velocities_radps,
             joint_positions_target_rad=target,
-            status=Status(code=StatusCode.BLOCKED, message="pulled into a dead end") if blocked else Status(),
+            status=status,
             signals=signals,
         )
+
+    def _obstacle_points_base(self, pose_odom: FloatArray) -> FloatArray:
+        """Obstacle points for the safety filter, in base_link: the latest scans' hits plus the
+        remembered obstacles (the field's memory, or the costmap's lethal cells)."""
+        parts = list(self._scan_points_odom.values())
+        if self.field_model is not None:
+            parts.append(self.field_model.points_odom)
+        else:
+            j, i = np.nonzero(self.costmap.obstacle_layer == _LETHAL)
+            res = self.costmap.resolution_m
+            origin = self.costmap.origin_m
+            parts.append(
+                np.column_stack([origin[0] + (i + 0.5) * res, origin[1] + (j + 0.5) * res])
+            )
+        pts = np.vstack(parts) if parts else np.zeros((0, 2))
+        c, s = math.cos(pose_odom[2]), math.sin(pose_odom[2])
+        return (pts - pose_odom[:2]) @ np.array([[c, -s], [s, c]])
 
     def measured_x_error(self, q_arm: FloatArray) -> FloatArray:
         """X_error (6.5) of the measured arm configuration [m, rad], base_link axes."""
@@ -285,7 +350,11 @@ class Controller:
                 T_board_end = self.robot_model.frame_pose_base(q_arm, "board_end")
                 board_pose = self._board_pose_base(q_arm)
             for name, scan in fresh:
-                self.field_model.ingest_scan(scan, pose_odom, self._laser_pose_base[name], T_board_end, board_pose)
+                self.field_model.ingest_scan(
+                    scan, pose_odom, self._laser_pose_base[name], T_board_end, board_pose
+                )
+        for (name, _), (scan, pose_laser) in zip(fresh, observations, strict=True):
+            self._scan_points_odom[name] = _scan_points_odom(scan, pose_laser)
         for name, scan in fresh:
             if name == "scan":
                 self._last_scan_stamp_s = float(scan.stamp_s)
@@ -309,8 +378,10 @@ class Controller:
             ]
         return []
 
-    def _stop(self, inputs: ControllerInputs, faults: list[InputFault]) -> ControllerCommands:
-        """Zero motion, hold the measured arm (or the last target), report the worst fault."""
+    def _stop(
+        self, inputs: ControllerInputs, faults: list[InputFault], dt_s: float
+    ) -> ControllerCommands:
+        """Controlled stop, hold the measured arm (or the last target), report the worst fault."""
         worst = min(faults, key=lambda f: _FAULT_ORDER.index(f.code))
         names = tuple(sorted({f.input for f in faults if f.code == worst.code and f.input}))
         status = Status(
@@ -327,10 +398,24 @@ class Controller:
             hold = self._last_target if self._last_target is not None else np.zeros(6)
         self._last_target = None  # resume streaming from the measurement
         self._virtual_state_synced = False
+        # A controlled stop: decelerate from the previous command within the limits, then hold.
+        lc = self.limiter.stop(dt_s)
         return ControllerCommands(
-            twist_base=np.zeros(3),
-            joint_velocities_radps=np.zeros(6),
-            joint_positions_target_rad=hold.copy(),
+            twist_base=lc.twist_base,
+            joint_velocities_radps=lc.joint_velocities_radps,
+            joint_positions_target_rad=joint_targets(
+                hold, lc.joint_velocities_radps, dt_s, self.params.limits
+            ),
             status=status,
             signals=ControllerSignals(),
         )
+
+
+def _scan_points_odom(scan: ScanInput, pose_laser_odom: FloatArray) -> FloatArray:
+    """The valid hits of a scan in odom (REP 117: finite and within [range_min, range_max))."""
+    r = np.asarray(scan.ranges_m, dtype=np.float64)
+    ok = np.isfinite(r) & (r >= scan.range_min_m) & (r < scan.range_max_m)
+    a = scan.angle_min_rad + scan.angle_increment_rad * np.flatnonzero(ok) + pose_laser_odom[2]
+    return np.column_stack(
+        [pose_laser_odom[0] + r[ok] * np.cos(a), pose_laser_odom[1] + r[ok] * np.sin(a)]
+    )

@@ -471,7 +471,7 @@ class SafetyParams:
     decel_mps2: float = 2.5  # [m/s²] linear braking assumed (Ridgeback limit, LimitsParams)
     yaw_decel_radps2: float = 1.0  # [rad/s²] yaw braking assumed (Ridgeback limit)
     delay_s: float = 0.01  # [s] delay before braking starts: one 100 Hz period (dt if longer)
-    yaw_budget_fraction: float = 0.5  # [-] share of each clearance budget kept for rotation
+    yaw_budget_fraction: float = 0.5  # [-] share of a point's spare braking budget given to yaw
     yaw_weight_m: float = 0.5  # [m] filter metric: 1 rad/s of yaw change costs like this in m/s
     max_penetration_m: float = 0.10  # [m] points deeper inside the footprint are ignored
     stop_speed_mps: float = 0.005  # [m/s] filtered speed below which the base counts as stopped
