@@ -4,7 +4,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 echo "== ruff" >&2
-.venv/bin/ruff check src tests benchmarks
+.venv/bin/ruff check src tests
 echo "== mypy" >&2
 .venv/bin/mypy
 echo "== pytest" >&2

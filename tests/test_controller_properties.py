@@ -8,7 +8,8 @@ The contract checked, per step, against the previous command returned:
   command within ``base_accel · dt`` and ``base_yaw_accel · dt``;
 * arm: ``|q̇ᵢ| ≤ joint_speedᵢ``; the change within ``joint_accelᵢ · dt`` (on every step; on a
   non-fault step only when the previous joint command was within the tool-speed limit at this
-  step's measured configuration — otherwise the speed limit has priority); the tool speed
+  step's measured configuration and within the joint-position speed caps there — otherwise the
+  speed limit has priority); the tool speed
   ``|J_lin(q) q̇| ≤ tool_speed`` with J the arm Jacobian of ``grasp`` at the measured joints;
 
 with ``dt`` the step the controller integrated: ``dt_s`` clamped to ``[dt_min_s, dt_max_s]``, the
@@ -36,6 +37,7 @@ from loadshare.io_types import (
     WrenchInput,
 )
 from loadshare.params import ControllerParams
+from loadshare.safety.limits import joint_speed_caps
 
 TOOL_FRAME = "grasp"
 BEAMS = 1081
@@ -173,7 +175,12 @@ def test_step_returns_finite_commands_within_every_limit_for_arbitrary_inputs(
             if not cmd.status.is_fault:
                 assert np.linalg.norm(J @ qd) <= lim.tool_speed_mps + 1e-7
             prev_tool = float(np.linalg.norm(J @ rig["prev_qdot"]))
-            accel_applies = accel_applies or prev_tool <= lim.tool_speed_mps * (1.0 + 1e-9)
+            # Position limits rank above acceleration too: where the measured joints now sit so
+            # close to a limit that the previous rate would run past it, the cap wins.
+            cap_up, cap_down = joint_speed_caps(q_meas, lim, p.ik.limit_margin_rad)
+            prev_in_caps = bool(np.all(rig["prev_qdot"] <= cap_up + 1e-12)
+                                and np.all(rig["prev_qdot"] >= cap_down - 1e-12))
+            accel_applies = accel_applies or (prev_tool <= lim.tool_speed_mps * (1.0 + 1e-9) and prev_in_caps)
         if accel_applies:
             assert np.all(np.abs(qd - rig["prev_qdot"]) <= accel * dt_used + TOL)
         rig["prev_twist"] = u.copy()

@@ -89,6 +89,54 @@ def bench_costmap_update(n: int = 500) -> dict[str, float]:
     return {"costmap_update_ms_p50": p50 / 1e3, "costmap_update_ms_p99": p99 / 1e3}
 
 
+def bench_safety() -> dict[str, Any]:
+    """The safety filter's cost per control step with a full 1081-beam scan [µs]."""
+    from loadshare.safety.benchmark import bench_safety_filter
+
+    return bench_safety_filter()
+
+
+def bench_field(n: int = 300) -> dict[str, float]:
+    """Field model: update per scan with one and two 1081-beam LIDARs [ms], query per step [µs]."""
+    from loadshare.footprint import footprint_half_extents
+    from loadshare.obstacles.field_model import FieldObstacleModel, planar_pose_of
+
+    controller, bench = _bench_scene()
+    p = controller.params
+    rm = controller.robot_model
+    front = planar_pose_of(rm.frame_pose_base(np.zeros(6), "laser"))
+    rear = planar_pose_of(rm.frame_pose_base(np.zeros(6), "rear_laser"))
+    T_end = rm.frame_pose_base(bench.q_arm, "board_end")
+    board = planar_pose_of(rm.frame_pose_base(bench.q_arm, "board"))
+    scan = bench.scan()
+    bench.pose_odom = np.array([0.0, 0.0, np.pi])  # the rear LIDAR's view: the same scene behind
+    rear_scan = bench.scan()
+    bench.pose_odom = np.zeros(3)
+    out: dict[str, float] = {}
+    for label, scans in (("one", [(scan, front)]), ("two", [(scan, front), (rear_scan, rear)])):
+        model = FieldObstacleModel(p.field_model, footprint_half_extents(p.costmap.footprint_m), p.robot.board_length_m)
+        samples = []
+        for k in range(n):
+            t0 = time.perf_counter()
+            for sc, lp in scans:
+                sc.stamp_s = 0.025 * k
+                model.ingest_scan(sc, np.zeros(3), lp, T_end, board)
+            samples.append(time.perf_counter() - t0)
+        p50, p99 = _percentiles_us(samples)
+        key = "field_update_ms_p50" if label == "one" else "field_update_two_lidars_ms_p50"
+        out[key] = p50 / 1e3
+        if label == "one":
+            out["field_update_ms_p99"] = p99 / 1e3
+    q = []
+    wrench = np.array([5.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for _ in range(n):
+        t0 = time.perf_counter()
+        model.step(np.zeros(3), wrench, 0.01, board)
+        q.append(time.perf_counter() - t0)
+    out["field_query_us_p50"] = _percentiles_us(q)[0]
+    return out
+
+
 def bench_simulator() -> dict[str, Any]:
     """Real-time factor of ``corner`` (LIDAR 40 Hz, controller 100 Hz) and where the time goes."""
     from loadshare.sim.runner import measure_realtime_factor
@@ -116,6 +164,8 @@ def available_benchmarks() -> dict[str, Callable[[], dict[str, Any]]]:
     benches: dict[str, Callable[[], dict[str, Any]]] = {
         "control_step": bench_control_step,
         "costmap_update": bench_costmap_update,
+        "safety_filter": bench_safety,
+        "field": bench_field,
         "simulator": bench_simulator,
         "report": bench_report,
         "ros": bench_ros,

@@ -136,7 +136,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     metrics, out_dir = _run_one("cluttered", None, 0, args.out)
-    human = (f"loadshare demo: the thesis' cluttered-space experiment (§7.2.3) in MuJoCo\n"
+    human = ("loadshare demo: the thesis' cluttered-space experiment (§7.2.3) in MuJoCo\n"
              + _metrics_text(metrics)
              + f"\noutputs: {out_dir}/metrics.json, {out_dir}/recording.npz and the plots "
              + ", ".join(sorted(p.name for p in out_dir.glob("*.png"))))
@@ -204,6 +204,17 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
     path = export(args.dir, args.format)
     _emit({"export": str(path)}, args.json, f"wrote {path}")
+    return 0
+
+
+def _cmd_stress(args: argparse.Namespace) -> int:
+    from loadshare.stress import format_stress_table, run_stress
+
+    def progress(done: int, total: int) -> None:
+        print(f"stress: episode {done}/{total}", file=sys.stderr)
+
+    report = run_stress(args.episodes, args.seed, progress, params=_load_params_arg(args.params))
+    _emit(report, args.json, format_stress_table(report))
     return 0
 
 
@@ -284,6 +295,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", choices=("mcap", "bag"), default="mcap", help="output format (default mcap)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=_cmd_export)
+
+    p = sub.add_parser("stress", help="adversarial stress campaign: random worlds, humans and sensor faults")
+    p.add_argument("--episodes", type=int, default=20, help="number of episodes (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    p.add_argument("--params", default=None, help="controller parameter YAML file")
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object on stdout")
+    p.set_defaults(func=_cmd_stress)
 
     p = sub.add_parser("ros-demo", help="run a scenario over a real ROS master (sim bridge + controller node)")
     p.add_argument("scenario", help="a built-in scenario name or a scenario YAML file")

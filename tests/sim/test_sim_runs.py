@@ -124,7 +124,8 @@ def test_the_contact_detector_reports_a_collision_when_obstacle_avoidance_is_off
                         }
                     ],
                 },
-                "controller": {"obstacle": {"enabled": False}},
+                # Both the obstacle force and the hard safety layer off: nothing keeps it back.
+                "controller": {"obstacle": {"enabled": False}, "safety": {"enabled": False}},
             }
         )
     )
@@ -198,5 +199,13 @@ def test_injected_sensor_faults_reach_the_controller_and_stop_the_robot(
     assert set(codes[t < 0.95]) == {"ok"}
     assert status in set(codes[(t > 1.0) & (t < 1.5)])
     stopped = codes == status
-    assert np.all(rec["base_twist_cmd"][stopped] == 0.0)
+    # A controlled stop: the commanded speed never rises while stopped, and it is zero once the
+    # stopping time at the Ridgeback's deceleration (v / 2.5 m/s², plus one period) has passed.
+    speed = np.hypot(rec["base_twist_cmd"][:, 0], rec["base_twist_cmd"][:, 1])
+    first = int(np.flatnonzero(stopped)[0])
+    v0 = speed[first - 1]
+    window = stopped & (t < t[first] + 0.4)
+    assert np.all(np.diff(speed[window]) <= 1e-12)
+    settled = stopped & (t >= t[first] + v0 / 2.5 + 0.02)
+    assert settled.any() and np.all(speed[settled] == 0.0)
     assert codes[-1] == "ok"

@@ -24,3 +24,7 @@ success:
 passage:
   x_m: [6.9, 8.1]
   y_m: [-0.6, 0.6]
+# The hard safety layer is off here: this scenario reproduces the thesis' controller (or compares the
+# obstacle models themselves), which had none. A copy without this line runs it with the layer on.
+controller:
+  safety: {enabled: false}

@@ -24,3 +24,7 @@ human:
   waypoints_m: [[6.7, -0.6], [6.7, 4.0], [6.0, 8.0]]
 success:
   region: {x_m: [5.0, 7.0], y_m: [3.0, 9.0]}
+# The hard safety layer is off here: this scenario reproduces the thesis' controller (or compares the
+# obstacle models themselves), which had none. A copy without this line runs it with the layer on.
+controller:
+  safety: {enabled: false}

@@ -8,3 +8,7 @@ human:
   segments:
     - {kind: pulse, start_s: 1.0, duration_s: 0.25, force_n: [6.0, 0.0, 0.0]}
     - {kind: pulse, start_s: 4.5, duration_s: 0.25, force_n: [-6.0, 0.0, 0.0]}
+# The hard safety layer is off here: this scenario reproduces the thesis' controller (or compares the
+# obstacle models themselves), which had none. A copy without this line runs it with the layer on.
+controller:
+  safety: {enabled: false}

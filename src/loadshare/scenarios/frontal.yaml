@@ -25,3 +25,7 @@ human:
   waypoints_m: [[10.0, 0.0]]
 success:
   region: {x_m: [0.9, 1.35], y_m: [-0.2, 0.2]}
+# The hard safety layer is off here: this scenario reproduces the thesis' controller (or compares the
+# obstacle models themselves), which had none. A copy without this line runs it with the layer on.
+controller:
+  safety: {enabled: false}
