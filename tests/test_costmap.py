@@ -637,14 +637,13 @@ def test_inflation_wavefront_is_costmap_2d_s_not_the_exact_nearest_distance() ->
     np.testing.assert_array_equal(cm.costs, ref.grid("master"))
 
 
-def test_inflation_never_exceeds_and_mostly_equals_the_cost_of_the_nearest_obstacle() -> None:
+def test_inflation_never_exceeds_the_cost_of_the_nearest_obstacle_and_equals_the_queue() -> None:
     rng = np.random.default_rng(5)
     params = CostmapParams(footprint_clearing_enabled=False)
     jj, ii = np.indices((100, 100))
     for n in (1, 3, 20, 200):
-        cm = Costmap(params)
         hits = rng.uniform(-1.45, 1.45, size=(n, 2))
-        cm.update_from_points((0.0, 0.0, 0.0), hits, (0.0, 0.0))
+        cm, _ = run_both(params, [((0.0, 0.0, 0.0), [Observation.from_arrays(hits, (0.0, 0.0))])])
         lethal = np.argwhere(cm.obstacle_layer == 254)
         assert len(lethal) >= 1
         d = np.full((100, 100), np.inf)
@@ -652,21 +651,26 @@ def test_inflation_never_exceeds_and_mostly_equals_the_cost_of_the_nearest_obsta
             d = np.minimum(d, np.hypot(jj - j, ii - i))
         exact = cost_table(d, 0.03, cm.inscribed_radius_m, 10.0)
         assert (cm.costs <= exact).all()
-        assert (cm.costs == exact).mean() > 0.995
         if n == 1:
             np.testing.assert_array_equal(cm.costs, exact)
 
 
-def test_wavefront_with_clipped_offset_tables_equals_the_full_tables() -> None:
-    from loadshare.costmap import _Wavefront  # the clipped tables serve grids of ~700+ cells a side
-
-    rng = np.random.default_rng(6)
-    full, clipped = _Wavefront(100, 100, 1010), _Wavefront(100, 100, 1010, max_table_entries=0)
-    for _ in range(5):
-        seeds = rng.random((100, 100)) < rng.uniform(0.001, 0.05)
-        np.testing.assert_array_equal(
-            full.squared_distances(seeds), clipped.squared_distances(seeds)
+# seeds 1020, 1039, 1086 and 1088 are scenes where ranking ties by canonical chains (the previous
+# vectorised wavefront) missed costmap_2d's queue order by one cost unit in one cell
+@pytest.mark.parametrize("seed", [1020, 1039, 1086, 1088, *range(1000, 1008)])
+def test_random_cluttered_updates_equal_the_reference_on_every_update(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    params = CostmapParams()
+    cm = Costmap(params)
+    pose = np.array([rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-math.pi, math.pi)])
+    steps = []
+    for _ in range(4):
+        pose = pose + np.array(
+            [rng.uniform(-0.08, 0.08), rng.uniform(-0.08, 0.08), rng.uniform(-0.3, 0.3)]
         )
+        scan = make_scan(random_room_scan(rng))
+        steps.append((tuple(pose), [cm.project_scan(scan, laser_pose(tuple(pose)))]))
+    run_both(params, steps)  # asserts both grids after every update
 
 
 # --------------------------------------------------------------------------------------------------

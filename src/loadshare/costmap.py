@@ -4,7 +4,8 @@ One :class:`Costmap` is what the thesis' ``move_base`` local costmap was (SPEC �
 window, an obstacle layer (LaserScan marking and clearing) and an inflation layer, combined into a
 master grid of internal costs 0–255 and published as 0–100. Each behaviour below is replicated from
 the ROS 1 noetic sources (ros-planning/navigation ``costmap_2d``, ros-perception ``laser_geometry``,
-``tf2_sensor_msgs``), vectorised with numpy/scipy; brackets name the C++ function.
+``tf2_sensor_msgs``), vectorised with numpy except the inflation queue (numba); brackets name the C++
+function.
 
 Grid convention: ``costs[j, i]``, ``i`` along odom x, ``j`` along odom y (costmap_2d's index
 ``j·size_x + i``). Cell (i, j) covers ``[origin + i·res, origin + (i + 1)·res)`` in x, likewise y.
@@ -54,15 +55,20 @@ Grid convention: ``costs[j, i]``, ``i`` along odom x, ``j`` along odom y (costma
   is reset and refilled from the obstacle layer by maximum [CostmapLayer::updateWithMax]; outside
   it the master keeps its shifted previous values. With the thesis' 2 m radius the box is always
   the whole window.
-* Inflation [InflationLayer::updateCosts, computeCost]: seeds are the master's LETHAL cells in the
-  box grown by ``ceil(inflation_radius/res)`` cells. costmap_2d propagates a wavefront in which a
-  cell inherits the obstacle of the neighbour that reached it first; its cost is computed from the
-  distance ``d`` [cells] to *that* obstacle: 254 at 0, 253 while ``d·res ≤ r_inscribed``, else
-  ``(uint8)(252·exp(−w·(d·res − r_inscribed)))``, written as ``max(old, cost)``: nearest obstacle,
-  never summed. That distance is usually the exact Euclidean one, but not always: with noisy or
-  cluttered scans a good share of updates (3–40 % in the tests' scenes) has a few cells a few
-  units cheaper than an exact EDT makes them, contrary to SPEC §5.3's remark; :class:`_Wavefront`
-  reproduces the wavefront.
+* Inflation [InflationLayer::updateCosts, enqueue, computeCost]: costmap_2d's queue itself, run
+  entry for entry by :func:`_inflation_queue` (compiled with numba), so the result equals
+  costmap_2d's on every update, ties included. Seeds are the master's LETHAL cells in the box grown
+  by ``ceil(inflation_radius/res)`` cells, queued row-major in bin 0; bins (FIFO lists keyed by the
+  distance to the entry's obstacle, here its exact integer square) are run in increasing order; a
+  popped cell not yet seen takes the obstacle of that entry, is written ``max(old, cost)`` and
+  queues its neighbours −x, −y, +x, +y with that obstacle (dropped if seen, farther than the
+  radius, or below the current bin). The cost comes from the distance ``d`` [cells] to *that*
+  obstacle: 254 at 0, 253 while ``d·res ≤ r_inscribed``, else
+  ``(uint8)(252·exp(−w·(d·res − r_inscribed)))``: nearest obstacle, never summed. The obstacle a
+  cell inherits is usually its nearest one, but not always: with noisy or cluttered scans a good
+  share of updates (3–40 % in the tests' scenes) has a few cells a few units cheaper than an exact
+  EDT makes them, contrary to SPEC §5.3's remark. Bins from the first zero cost on are not run: they
+  could only write ``max(old, 0)``.
 * Publishing [Costmap2DPublisher]: 0→0, 253→99, 254→100, 255→−1, i→1+⌊97(i−1)/251⌋; the published
   origin is ``mapToWorld(0, 0) − res/2``.
 
@@ -78,9 +84,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.ndimage import distance_transform_edt
 
 from loadshare.errors import InputError, ParameterError
 from loadshare.io_types import ScanInput
@@ -258,145 +264,86 @@ def line_cells_flat(x0: ArrayLike, y0: ArrayLike, x1: ArrayLike, y1: ArrayLike, 
 
 
 # --------------------------------------------------------------------------------------------------
-# inflation wavefront (InflationLayer::updateCosts)
+# inflation queue (InflationLayer::updateCosts)
 # --------------------------------------------------------------------------------------------------
-def _canonical_chain_ranks(n: int) -> tuple[IntArray, int]:
-    """Rank of the squared-distance sequence along each offset's canonical wavefront chain.
+@numba.njit(cache=True, nogil=True)
+def _inflation_queue(master: NDArray[np.uint8], i0: int, j0: int, i1: int, j1: int,
+                     cost_by_sq: NDArray[np.uint8]) -> None:  # pragma: no cover (compiled)
+    """costmap_2d's inflation queue, entry for entry, writing ``max(old, cost)`` into ``master``.
 
-    A cell at offset (a, b), a >= b >= 0, from its obstacle is normally reached from the neighbour
-    that shortens the larger coordinate (the one with the smaller distance), so its chain of squared
-    distances back to the obstacle is (a²+b², (a−1)²+b², ..., 0). Returns the (n, n) rank table of
-    these sequences in lexicographic order and the number of distinct ranks.
+    Seeds are the LETHAL cells of ``master[j0:j1, i0:i1]`` in row-major order, all in bin 0. Bins
+    are keyed by the squared distance [cells²] to an entry's obstacle (costmap_2d's double key
+    ``hypot(Δi, Δj)`` orders them the same way); each bin is a FIFO list, processed in key order.
+    A popped entry whose cell is already seen is skipped; otherwise the cell is marked seen,
+    inflated with the cost of its entry's distance and its 4 neighbours (−x, −y, +x, +y) are
+    queued with the same obstacle unless seen, beyond the last bin or below the current bin (a
+    key below the map's iterator is never visited). Bins from the first zero cost on are not run:
+    their entries could only write ``max(old, 0)``.
+
+    Args:
+        master: (size_y, size_x) C-contiguous master grid, updated in place.
+        i0, j0, i1, j1: seed box [cells], half-open.
+        cost_by_sq: cost by squared distance for every bin that is run (len = last key + 1).
     """
-    seqs: dict[tuple[int, int], tuple[int, ...]] = {(0, 0): (0,)}
-    for a in range(1, n):
-        for b in range(a + 1):
-            seqs[(a, b)] = (a * a + b * b, *seqs[(a - 1, b) if a - 1 >= b else (b, a - 1)])
-    ranks = np.zeros((n, n), dtype=np.int64)
-    rank, previous = -1, None
-    for key in sorted(seqs, key=seqs.__getitem__):
-        if seqs[key] != previous:
-            rank, previous = rank + 1, seqs[key]
-        ranks[key[0], key[1]] = ranks[key[1], key[0]] = rank
-    return ranks, rank + 1
-
-
-class _Wavefront:
-    """costmap_2d's inflation wavefront, solved as a fixpoint instead of run as a queue.
-
-    costmap_2d pops cells by increasing distance to the obstacle ("label") inherited from the
-    neighbour whose entry was queued first (4-neighbourhood, one FIFO bin per distance, entries
-    below the bin being processed are dropped). Every cell then holds the smallest distance any
-    neighbour nearer to its own label can offer, ties going to the neighbour processed first; that
-    labelling is unique. Starting from the exact EDT labelling, which is right almost everywhere,
-    Jacobi passes over the neighbourhoods of changed cells converge to it in a few passes.
-
-    Processing order between equally distant neighbours (which decides ties between equidistant
-    obstacles) is costmap_2d's queue order: by distance, then recursively by the order of the
-    neighbour that queued them. It is ranked here by the neighbour's canonical chain
-    (:func:`_canonical_chain_ranks`), then obstacle index (obstacles are queued row-major), which is
-    that order whenever the chains are canonical; checked against a queue reference in the tests
-    (rare misses remain possible when a chain bends around another obstacle's region). Bins are
-    keyed by squared distance in cells.
-    """
-
-    _BIG = np.int32(2**30)  # squared distance of the padding border
-
-    def __init__(self, size_x: int, size_y: int, cutoff_sq: int,
-                 max_table_entries: int = 2**21) -> None:
-        self._sx, self._sy, self._w = size_x, size_y, size_x + 2
-        self._n_lab = size_x * size_y
-        self._cutoff_sq = cutoff_sq  # squared distances >= this cost 0 and never matter
-        top = math.isqrt(max(cutoff_sq, 1)) + 1  # larger offsets are beyond the cutoff
-        ranks, self._n_ranks = _canonical_chain_ranks(top + 1)
-        # tables over cell-to-label offsets (u, v): complete for grids up to ~700 cells a side,
-        # clipped to |u|, |v| <= m beyond (a clipped offset is still beyond the cutoff)
-        self._clip = (2 * size_x + 1) * (2 * size_y + 1) > max_table_entries
-        self._m = m = top + 1 if self._clip else max(size_x, size_y)
-        self._side = 2 * m + 1
-        self._centre = m * self._side + m
-        uu, vv = np.meshgrid(np.arange(-m, m + 1), np.arange(-m, m + 1), indexing="ij")
-        self._key = (uu * uu + vv * vv).astype(np.int32).ravel()
-        self._invalid = np.int64(self._n_ranks) * cutoff_sq * self._n_lab
-        # per neighbour direction (neighbour = cell + (dj, di)): the ordering code of its offer,
-        # (key, rank of the neighbour's own offset (u + dj, v + di) from the label), label added
-        self._offsets = ((0, 1), (1, 0), (0, -1), (-1, 0))
-        self._primary = []
-        for dj, di in self._offsets:
-            rank = ranks[np.minimum(np.abs(uu + dj), top), np.minimum(np.abs(vv + di), top)].ravel()
-            primary = (self._key.astype(np.int64) * self._n_ranks + rank) * self._n_lab
-            self._primary.append(np.where(self._key < cutoff_sq, primary, self._invalid))
-        jj, ii = np.indices((size_y + 2, size_x + 2))
-        self._cj, self._ci = (jj - 1).astype(np.int32), (ii - 1).astype(np.int32)
-
-    def squared_distances(self, seeds: NDArray[np.bool_]) -> NDArray[np.int32]:
-        """(size_y, size_x) squared distance [cells²] each cell inflates with (>= cutoff: none)."""
-        sx, sy, w = self._sx, self._sy, self._w
-        _, (lj, li) = distance_transform_edt(~seeds, return_indices=True)
-        inner = (slice(1, -1), slice(1, -1))
-        dist = np.full((sy + 2, w), self._BIG, dtype=np.int32)
-        lab_j = np.zeros((sy + 2, w), dtype=np.int32)
-        lab_i = np.zeros((sy + 2, w), dtype=np.int32)
-        lab_j[inner], lab_i[inner] = lj, li
-        dist[inner] = (self._cj[inner] - lj) ** 2 + (self._ci[inner] - li) ** 2
-        lab = lab_j * sx + lab_i
-        active = np.zeros((sy + 2, w), dtype=bool)
-        active[inner] = ~seeds & (dist[inner] < self._cutoff_sq)
-        # the first pass covers the grid through shifted views, later ones changed neighbourhoods
-        grid_best = np.full((sy, sx), self._invalid, dtype=np.int64)
-        cj, ci = self._cj[inner], self._ci[inner]
-        for (dj, di), primary in zip(self._offsets, self._primary, strict=True):
-            view = (slice(1 + dj, sy + 1 + dj), slice(1 + di, sx + 1 + di))
-            idx = self._table_index(cj - lab_j[view], ci - lab_i[view])
-            valid = self._key.take(idx) > dist[view]
-            np.minimum(grid_best, primary.take(idx) + lab[view], out=grid_best, where=valid)
-        cells = np.flatnonzero(active[inner])
-        cells = self._apply(cells + 2 * (cells // sx) + w + 1, grid_best.ravel()[cells], dist,
-                            lab_j, lab_i, lab)
-        d_flat, j_flat, i_flat, l_flat = dist.ravel(), lab_j.ravel(), lab_i.ravel(), lab.ravel()
-        act = active.ravel()
-        touched = np.zeros_like(act)
-        for _ in range(4 * (sx + sy)):
-            if cells.size == 0:
-                return dist[inner]
-            touched[:] = False
-            for offset in (1, w, -1, -w):
-                touched[cells + offset] = True
-            cells = np.flatnonzero(touched & act)
-            best = np.full(cells.size, self._invalid, dtype=np.int64)
-            cj, ci = self._cj.ravel()[cells], self._ci.ravel()[cells]
-            for (dj, di), primary in zip(self._offsets, self._primary, strict=True):
-                nb = cells + (dj * w + di)
-                idx = self._table_index(cj - j_flat[nb], ci - i_flat[nb])
-                valid = self._key.take(idx) > d_flat[nb]
-                np.minimum(best, primary.take(idx) + l_flat[nb], out=best, where=valid)
-            cells = self._apply(cells, best, dist, lab_j, lab_i, lab)
-        raise RuntimeError("inflation wavefront did not converge")  # pragma: no cover
-
-    def _table_index(self, u: NDArray[np.int32], v: NDArray[np.int32]) -> NDArray[np.int32]:
-        if self._clip:
-            np.clip(u, -self._m, self._m, out=u)
-            np.clip(v, -self._m, self._m, out=v)
-        u *= self._side
-        u += v
-        u += self._centre
-        return u
-
-    def _apply(self, cells: IntArray, best: IntArray, dist: NDArray[np.int32],
-               lab_j: NDArray[np.int32], lab_i: NDArray[np.int32],
-               lab: NDArray[np.int32]) -> IntArray:
-        """Store the evaluated states of ``cells`` (padded flat) that changed; return those cells.
-
-        A cell no neighbour reaches decodes to the cutoff distance, which neither costs nor offers.
-        """
-        quotient, new_l = np.divmod(best, self._n_lab)
-        new_d = quotient // self._n_ranks
-        d_flat, l_flat = dist.ravel(), lab.ravel()
-        changed = np.flatnonzero((new_d != d_flat[cells]) | (new_l != l_flat[cells]))
-        cells, new_d, new_l = cells[changed], new_d[changed], new_l[changed]
-        d_flat[cells], l_flat[cells] = new_d, new_l
-        lab_j.ravel()[cells], lab_i.ravel()[cells] = np.divmod(new_l, self._sx)
-        return cells
+    sy, sx = master.shape
+    n = sx * sy
+    flat = master.ravel()
+    n_bins = cost_by_sq.size
+    seen = np.zeros(n, dtype=np.bool_)
+    cap = 5 * n  # seeds, plus at most 4 entries queued by each cell processed
+    entry_cell = np.empty(cap, dtype=np.int32)
+    entry_src = np.empty(cap, dtype=np.int32)
+    entry_next = np.empty(cap, dtype=np.int32)
+    head = np.full(n_bins, -1, dtype=np.int32)
+    tail = np.full(n_bins, -1, dtype=np.int32)
+    count = 0
+    for j in range(j0, j1):
+        for i in range(i0, i1):
+            k = j * sx + i
+            if flat[k] == 254:
+                entry_cell[count], entry_src[count], entry_next[count] = k, k, -1
+                if tail[0] < 0:
+                    head[0] = count
+                else:
+                    entry_next[tail[0]] = count
+                tail[0] = count
+                count += 1
+    for current in range(n_bins):
+        e = head[current]
+        while e >= 0:
+            k, s = entry_cell[e], entry_src[e]
+            if not seen[k]:
+                seen[k] = True
+                mx, my, ox, oy = k % sx, k // sx, s % sx, s // sx
+                cost = cost_by_sq[(mx - ox) * (mx - ox) + (my - oy) * (my - oy)]
+                if cost > flat[k]:
+                    flat[k] = cost
+                for q in range(4):
+                    nx, ny = mx, my
+                    if q == 0:
+                        nx -= 1
+                    elif q == 1:
+                        ny -= 1
+                    elif q == 2:
+                        nx += 1
+                    else:
+                        ny += 1
+                    if nx < 0 or ny < 0 or nx >= sx or ny >= sy:
+                        continue
+                    nk = ny * sx + nx
+                    if seen[nk]:
+                        continue
+                    d = (nx - ox) * (nx - ox) + (ny - oy) * (ny - oy)
+                    if d >= n_bins or d < current:
+                        continue
+                    entry_cell[count], entry_src[count], entry_next[count] = nk, s, -1
+                    if tail[d] < 0:
+                        head[d] = count
+                    else:
+                        entry_next[tail[d]] = count
+                    tail[d] = count
+                    count += 1
+            e = entry_next[e]  # read after queueing: an entry of the current bin is appended
 
 
 # --------------------------------------------------------------------------------------------------
@@ -496,9 +443,11 @@ class Costmap:
         self._cell_inflation_radius = self._cell_distance(params.inflation_radius_m)
         self._cell_raytrace_range = self._cell_distance(params.raytrace_range_m)
         self._cost_by_sq_distance = self._make_cost_by_sq_distance()
+        # bins from the first zero cost on are not run (they could only write max(old, 0)); the
+        # table ends at r² at the latest, the last bin costmap_2d queues (distance <= radius)
         zero = np.flatnonzero(self._cost_by_sq_distance == 0)
-        cutoff = int(zero[0]) if zero.size else self._cost_by_sq_distance.size
-        self._wavefront = _Wavefront(self._size_x, self._size_y, cutoff)
+        n_bins = int(zero[0]) if zero.size else self._cost_by_sq_distance.size
+        self._queue_costs = np.ascontiguousarray(self._cost_by_sq_distance[:n_bins])
         self._need_reinflation = True
         self._last_bounds = (-_FLT_MAX, -_FLT_MAX, _FLT_MAX, _FLT_MAX)
         self._cos_sin_cache: dict[tuple[int, float, float], NDArray[np.float64]] = {}
@@ -859,14 +808,8 @@ class Costmap:
 
     def _inflate(self, x0: int, y0: int, xn: int, yn: int) -> None:
         r = self._cell_inflation_radius
-        if r == 0:
+        if r == 0 or self._queue_costs.size == 0:
             return
         i0, j0 = max(0, x0 - r), max(0, y0 - r)
         i1, j1 = min(self._size_x, xn + r), min(self._size_y, yn + r)
-        seeds = np.zeros_like(self._master, dtype=bool)
-        seeds[j0:j1, i0:i1] = self._master[j0:j1, i0:i1] == LETHAL_OBSTACLE
-        if not seeds.any():
-            return
-        sq = self._wavefront.squared_distances(seeds)
-        np.minimum(sq, self._cost_by_sq_distance.size - 1, out=sq)
-        np.maximum(self._master, self._cost_by_sq_distance[sq], out=self._master)
+        _inflation_queue(self._master, i0, j0, i1, j1, self._queue_costs)
