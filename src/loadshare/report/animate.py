@@ -24,7 +24,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -340,7 +340,6 @@ def encode(
     frames: Iterator[Frame], params: AnimationParams, mp4_path: Path | None, gif_path: Path | None
 ) -> int:
     """Encode frames to MP4 and/or GIF (each atomically); returns the number of MP4 frames."""
-    import imageio_ffmpeg
 
     count = 0
     gif_frames: list[Image.Image] = []
@@ -349,19 +348,7 @@ def encode(
         gif_tmp = stack.enter_context(atomic_path(gif_path)) if gif_path is not None else None
         writer = None
         if mp4_tmp is not None:
-            writer = imageio_ffmpeg.write_frames(
-                str(mp4_tmp),
-                (params.width_px, params.height_px),
-                fps=params.fps,
-                codec="libx264",
-                pix_fmt_in="rgb24",
-                pix_fmt_out="yuv420p",
-                quality=7,
-                macro_block_size=2,
-                ffmpeg_log_level="error",
-                output_params=["-movflags", "+faststart"],
-            )
-            writer.send(None)
+            writer = mp4_writer(mp4_tmp, (params.width_px, params.height_px), params.fps)
         try:
             for frame in frames:
                 if writer is not None:
@@ -444,3 +431,23 @@ def benchmark_animation(
         "animation_frames": float(n),
         "animation_sim_s": sim_s,
     }
+
+
+def mp4_writer(path: Path, size_px: tuple[int, int], fps: float) -> Any:
+    """A started imageio-ffmpeg H.264 writer (RGB frames in, yuv420p MP4 out); send frames, then close."""
+    import imageio_ffmpeg
+
+    writer = imageio_ffmpeg.write_frames(
+        str(path),
+        size_px,
+        fps=fps,
+        codec="libx264",
+        pix_fmt_in="rgb24",
+        pix_fmt_out="yuv420p",
+        quality=7,
+        macro_block_size=2,
+        ffmpeg_log_level="error",
+        output_params=["-movflags", "+faststart"],
+    )
+    writer.send(None)
+    return writer

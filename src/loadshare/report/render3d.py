@@ -204,25 +204,13 @@ def render_frames(
 
 def _write_video(run_dir: Path, out: Path, params: RenderParams) -> int:
     """In the child process: render every frame, encode the MP4 atomically; return the count."""
-    import imageio_ffmpeg
 
+    from loadshare.report.animate import mp4_writer
     from loadshare.report.atomic import atomic_path
 
     count = 0
     with atomic_path(out) as tmp:
-        writer = imageio_ffmpeg.write_frames(
-            str(tmp),
-            (params.width_px, params.height_px),
-            fps=params.fps,
-            codec="libx264",
-            pix_fmt_in="rgb24",
-            pix_fmt_out="yuv420p",
-            quality=7,
-            macro_block_size=2,
-            ffmpeg_log_level="error",
-            output_params=["-movflags", "+faststart"],
-        )
-        writer.send(None)
+        writer = mp4_writer(tmp, (params.width_px, params.height_px), params.fps)
         try:
             for frame in render_frames(run_dir, params):
                 writer.send(np.ascontiguousarray(frame))
