@@ -14,7 +14,7 @@ import numpy as np
 
 from loadshare.controller import Controller
 from loadshare.costmap import Costmap
-from loadshare.params import ControllerParams
+from loadshare.params import ControllerParams, SafetyParams
 from loadshare.synthetic import Box2D, SyntheticBench
 
 SPEC_KEYS = (
@@ -35,8 +35,8 @@ def _percentiles_us(samples_s: list[float]) -> tuple[float, float]:
     return float(np.percentile(a, 50)), float(np.percentile(a, 99))
 
 
-def _bench_scene() -> tuple[Controller, SyntheticBench]:
-    controller = Controller(ControllerParams())
+def _bench_scene(params: ControllerParams | None = None) -> tuple[Controller, SyntheticBench]:
+    controller = Controller(params or ControllerParams())
     bench = SyntheticBench(
         model=controller.robot_model,
         boxes=[
@@ -53,8 +53,19 @@ def _bench_scene() -> tuple[Controller, SyntheticBench]:
 
 
 def bench_control_step(n: int = 2000) -> dict[str, float]:
-    """Median/p99 of one ``Controller.step`` without a costmap update (no new scan) [µs]."""
-    controller, bench = _bench_scene()
+    """Median/p99 of one ``Controller.step`` without a costmap update (no new scan) [µs].
+
+    With the default parameters (safety filter on), and again with the filter off: the control
+    step of the thesis' chain alone (``control_step_no_safety_us_*``).
+    """
+    full = _control_step_samples(n, ControllerParams())
+    bare = _control_step_samples(n, ControllerParams(safety=SafetyParams(enabled=False)))
+    return {"control_step_us_p50": full[0], "control_step_us_p99": full[1],
+            "control_step_no_safety_us_p50": bare[0], "control_step_no_safety_us_p99": bare[1]}
+
+
+def _control_step_samples(n: int, params: ControllerParams) -> tuple[float, float]:
+    controller, bench = _bench_scene(params)
     controller.step(bench.inputs(with_scan=True), 0.01)
     samples = []
     for _ in range(n):
@@ -67,8 +78,7 @@ def bench_control_step(n: int = 2000) -> dict[str, float]:
             bench.t_s - (controller._last_scan_stamp_s or 0.0) > 0.1
         ):  # keep the scan fresh, off the clock
             controller.step(bench.inputs(with_scan=True), 0.0)
-    p50, p99 = _percentiles_us(samples)
-    return {"control_step_us_p50": p50, "control_step_us_p99": p99}
+    return _percentiles_us(samples)
 
 
 def bench_costmap_update(n: int = 500) -> dict[str, float]:

@@ -91,6 +91,7 @@ class Controller:
             self.safety_filter = SafetyFilter(self.params.safety, self.params.limits, half_extents)
         self.limiter = CommandLimiter(self.params.limits, self.params.ik.limit_margin_rad)
         self._scan_points_odom: dict[str, FloatArray] = {}
+        self._filter_points_odom: FloatArray = np.zeros((0, 2))
         self.field_model: FieldObstacleModel | None = None
         if self.params.obstacle.model == "field":
             self.field_model = FieldObstacleModel(
@@ -147,6 +148,8 @@ class Controller:
         self.costmap = Costmap(self.params.costmap)
         if self.field_model is not None:
             self.field_model.reset()
+        self._scan_points_odom = {}
+        self._filter_points_odom = np.zeros((0, 2))
         self._last_scan_stamp_s = None
         self._last_t_s = None
         self._virtual_state_synced = False
@@ -295,8 +298,13 @@ class Controller:
         )
 
     def _obstacle_points_base(self, pose_odom: FloatArray) -> FloatArray:
-        """Obstacle points for the safety filter, in base_link: the latest scans' hits plus the
-        remembered obstacles (the field's memory, or the costmap's lethal cells)."""
+        """Obstacle points for the safety filter (gathered per scan in odom), in base_link."""
+        pts = self._filter_points_odom
+        c, s = math.cos(pose_odom[2]), math.sin(pose_odom[2])
+        return (pts - pose_odom[:2]) @ np.array([[c, -s], [s, c]])
+
+    def _gather_filter_points(self) -> None:
+        """The latest scans' hits plus the remembered obstacles (field memory or costmap lethal cells)."""
         parts = list(self._scan_points_odom.values())
         if self.field_model is not None:
             parts.append(self.field_model.points_odom)
@@ -304,12 +312,8 @@ class Controller:
             j, i = np.nonzero(self.costmap.obstacle_layer == _LETHAL)
             res = self.costmap.resolution_m
             origin = self.costmap.origin_m
-            parts.append(
-                np.column_stack([origin[0] + (i + 0.5) * res, origin[1] + (j + 0.5) * res])
-            )
-        pts = np.vstack(parts) if parts else np.zeros((0, 2))
-        c, s = math.cos(pose_odom[2]), math.sin(pose_odom[2])
-        return (pts - pose_odom[:2]) @ np.array([[c, -s], [s, c]])
+            parts.append(np.column_stack([origin[0] + (i + 0.5) * res, origin[1] + (j + 0.5) * res]))
+        self._filter_points_odom = np.vstack(parts) if parts else np.zeros((0, 2))
 
     def measured_x_error(self, q_arm: FloatArray) -> FloatArray:
         """X_error (6.5) of the measured arm configuration [m, rad], base_link axes."""
@@ -355,6 +359,7 @@ class Controller:
                 )
         for (name, _), (scan, pose_laser) in zip(fresh, observations, strict=True):
             self._scan_points_odom[name] = _scan_points_odom(scan, pose_laser)
+        self._gather_filter_points()
         for name, scan in fresh:
             if name == "scan":
                 self._last_scan_stamp_s = float(scan.stamp_s)
