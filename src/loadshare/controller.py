@@ -5,11 +5,15 @@ Data flow of :meth:`Controller.step` (thesis Fig. 6.1)::
     inputs ─► checks (shape, finiteness, stamps) ─► FK of the measured arm
     wrench ─► tare / gravity / adjoint / deadband / low-pass ─► F_ext (grasp origin, base_link axes)
     scan   ─► rolling-window costmap ─► F_obs = −k_obs ∇U                       (6.1)
+           (or, obstacle.model = field: memory, human mask, footprint field with torque, direction)
     F_ext, F_obs ─► two-mass admittance (ZOH)  ─► virtual base and EE twists    (6.3)–(6.5)
-    virtual twists ─► task-priority IK ─► cmd_vel (base_link), joint velocities and targets (6.21)
+    virtual twists ─► task-priority IK ─► base twist and joint velocities         (6.21)
+    ─► safety filter (footprint braking constraint) ─► limits (speed, acceleration, tool, joints)
+    ─► cmd_vel (base_link), joint velocities and streamed joint targets
 
-Any fault (stale or invalid input, FT saturation, disabled) commands zero motion and holds the
-measured joint positions; the fault is named in the status. The module imports neither ROS nor MuJoCo.
+Any fault (stale or invalid input, FT saturation, disabled) brings the robot to a controlled stop
+within the limits and holds it; the fault is named in the status. The module imports neither ROS nor
+MuJoCo.
 """
 
 from __future__ import annotations
@@ -160,10 +164,12 @@ class Controller:
 
         Args:
             inputs: the latest sensor data; ``inputs.scan`` is None when no new scan arrived.
-            dt_s: measured time since the previous cycle [s] (clamped by the admittance).
+            dt_s: measured time since the previous cycle [s]; clamped to [dt_min_s, dt_max_s] (the
+                nominal period when not finite) for every integration and limit of the cycle.
 
         Returns:
-            Commands that are always finite: zero motion with a fault status when any input is bad.
+            Commands that are always finite and within every limit: on any fault a controlled stop
+            (decelerate within the limits, then hold) with the fault named in the status.
         """
         if not isinstance(dt_s, (int, float)) or not math.isfinite(dt_s):
             dt_s = self.params.dt_s  # a broken clock is not a reason to integrate garbage
@@ -196,9 +202,8 @@ class Controller:
         if self._tare_requested:
             self.wrench_pipeline.tare(wrench_ft, T_base_ft[:3, :3])
             self._tare_requested = False
-        dt_filter_s = dt_used
         wres = self.wrench_pipeline.process(
-            wrench_ft, T_base_ft[:3, :3], T_base_ft[:3, 3] - T_base_grasp[:3, 3], dt_filter_s
+            wrench_ft, T_base_ft[:3, :3], T_base_ft[:3, 3] - T_base_grasp[:3, 3], dt_used
         )
 
         wrench_obs = np.zeros(3)
@@ -206,7 +211,7 @@ class Controller:
         obstacle = self.params.obstacle
         board_pose = self._board_pose_base(q_arm)
         if obstacle.enabled and self.field_model is not None:
-            fstep = self.field_model.step(pose_odom, wres.wrench_grasp, dt_filter_s, board_pose)
+            fstep = self.field_model.step(pose_odom, wres.wrench_grasp, dt_used, board_pose)
             wrench_obs, blocked = fstep.wrench_obs, fstep.blocked
         elif obstacle.enabled:
             wrench_obs = thesis_obstacle_force(self.costmap, pose_odom, obstacle.k_obs)
@@ -219,7 +224,7 @@ class Controller:
         if not self._enabled:
             return self._stop(inputs, [InputFault(StatusCode.DISABLED, "", "disabled")], dt_used)
 
-        ares = self.admittance.step(wres.wrench_grasp, wrench_obs, dt_s)
+        ares = self.admittance.step(wres.wrench_grasp, wrench_obs, dt_s)  # reports its own clamping
         safety = self.params.safety
         # The EE offset from X_eq stays inside the arm's workspace (the virtual EE slides along it).
         bounded = bound_ee_offset(
@@ -247,7 +252,7 @@ class Controller:
                     ]
                 )
         q = np.concatenate([pose_odom, q_arm])
-        ik = self.ik.solve(q, twist_base_des, bounded.twist_ee_rel, dt_filter_s, pose_error)
+        ik = self.ik.solve(q, twist_base_des, bounded.twist_ee_rel, dt_used, pose_error)
 
         # Hard safety layer, independent of the obstacle force: the base can always stop before d_stop.
         status = (
@@ -260,7 +265,7 @@ class Controller:
             sres = self.safety_filter.filter(
                 ik.twist_base,
                 self._obstacle_points_base(pose_odom),
-                dt_filter_s,
+                dt_used,
                 self.limiter.previous_twist,
             )
             twist_safe, safety_scale = sres.twist_base, ik.scale * sres.scale
@@ -268,14 +273,14 @@ class Controller:
                 status = Status(code=sres.status_code, message=f"safety filter: {sres.state}")
         # Every command within the Ridgeback and UR10 limits (one factor per vector, acceleration too).
         J_grasp = self.robot_model.arm_jacobian_base(q_arm, "grasp")
-        lc = self.limiter.limit(twist_safe, ik.joint_velocities_radps, q_arm, dt_filter_s, J_grasp)
+        lc = self.limiter.limit(twist_safe, ik.joint_velocities_radps, q_arm, dt_used, J_grasp)
 
         # Stream positions from the previous target, not from the (older) measured joints, so a
         # position-tracking arm is not handed a target that lags by the joint-state latency; the
         # lead over the measurement is bounded so a blocked arm does not wind the target up.
         prev = self._last_target if self._last_target is not None else q_arm
         lead = _MAX_TARGET_LEAD_RAD
-        target = np.clip(prev + dt_filter_s * lc.joint_velocities_radps, q_arm - lead, q_arm + lead)
+        target = np.clip(prev + dt_used * lc.joint_velocities_radps, q_arm - lead, q_arm + lead)
         limits = self.params.limits
         target = np.clip(target, limits.joint_lower_rad, limits.joint_upper_rad)
         self._last_target = target
@@ -312,7 +317,9 @@ class Controller:
             j, i = np.nonzero(self.costmap.obstacle_layer == _LETHAL)
             res = self.costmap.resolution_m
             origin = self.costmap.origin_m
-            parts.append(np.column_stack([origin[0] + (i + 0.5) * res, origin[1] + (j + 0.5) * res]))
+            parts.append(
+                np.column_stack([origin[0] + (i + 0.5) * res, origin[1] + (j + 0.5) * res])
+            )
         self._filter_points_odom = np.vstack(parts) if parts else np.zeros((0, 2))
 
     def measured_x_error(self, q_arm: FloatArray) -> FloatArray:

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from loadshare.io_types import FloatArray
+from loadshare.safety.kernels import _backup_poses
 
 _MAX_STEPS = 400  # braking periods simulated at most (4 s at 100 Hz: more than any stop needs)
 _COARSE_SAMPLES = 6  # poses every point is checked at
@@ -44,36 +45,11 @@ def backup_poses(twist: FloatArray, dt_s: float, hold_s: float, decel: float,
         (poses (n, 3) of (x, y, yaw) at the end of each step, starting with the present (0, 0, 0);
         swept length (n,) [m/m of lever]: cumulative ``|v| t`` and ``|wz| t`` pairs as (n, 2)).
     """
-    v = math.hypot(float(twist[0]), float(twist[1]))
-    w = abs(float(twist[2]))
-    n_v = v / (decel * dt_s)
-    n_w = w / (yaw_decel * dt_s)
-    n = min(_MAX_STEPS, math.ceil(max(n_v, n_w, 0.0)))
-    j = np.arange(n + 1, dtype=np.float64)
-    scale_v = np.maximum(1.0 - j / n_v, 0.0) if n_v > 0.0 else np.zeros(n + 1)
-    scale_w = np.maximum(1.0 - j / n_w, 0.0) if n_w > 0.0 else np.zeros(n + 1)
-    durations = np.full(n + 1, dt_s)
-    durations[0] = hold_s
-    vx = twist[0] * scale_v
-    vy = twist[1] * scale_v
-    wz = twist[2] * scale_w
-    dtheta = wz * durations
     # Exact displacement in the frame at the start of each step for a constant twist:
-    # ∫ R(ω t) dt over the step, i.e. (sin(ωT)/ω, (1 − cos(ωT))/ω), and (T, 0) for ω = 0.
-    turning = np.abs(wz) > 1e-12
-    wz_safe = np.where(turning, wz, 1.0)
-    s1 = np.where(turning, np.sin(dtheta) / wz_safe, durations)
-    c1 = np.where(turning, (1.0 - np.cos(dtheta)) / wz_safe, 0.0)
-    dx_local = s1 * vx - c1 * vy
-    dy_local = c1 * vx + s1 * vy
-    theta_start = np.concatenate([[0.0], np.cumsum(dtheta)[:-1]])
-    c, s = np.cos(theta_start), np.sin(theta_start)
-    x = np.concatenate([[0.0], np.cumsum(c * dx_local - s * dy_local)])
-    y = np.concatenate([[0.0], np.cumsum(s * dx_local + c * dy_local)])
-    theta = np.concatenate([[0.0], np.cumsum(dtheta)])
-    sweep = np.column_stack([np.concatenate([[0.0], np.cumsum(np.hypot(vx, vy) * durations)]),
-                             np.concatenate([[0.0], np.cumsum(np.abs(dtheta))])])
-    return np.column_stack([x, y, theta]), sweep
+    # ∫ R(ω t) dt over the step, i.e. (sin(ωT)/ω, (1 − cos(ωT))/ω), and (T, 0) for ω = 0 (a
+    # compiled loop: the maneuver is a few hundred steps of scalar arithmetic).
+    return _backup_poses(float(twist[0]), float(twist[1]), float(twist[2]), float(dt_s),
+                         float(hold_s), float(decel), float(yaw_decel), _MAX_STEPS)
 
 
 def _clearance_at(poses: FloatArray, points: FloatArray, hx: float, hy: float) -> FloatArray:

@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from loadshare.io_types import FloatArray
+from loadshare.safety.kernels import _budget_setup, _candidates, _choose, _rows
 
 BoolArray = NDArray[np.bool_]
 
@@ -122,37 +123,15 @@ class Candidates:
             radius_m: radius about the base origin of a circle holding the rectangle [m].
             d_stop_m: stop clearance [m].
         """
-        m = points_base.shape[0]
-        dist = np.empty((m, 4))
-        n_x = np.zeros((m, 4))
-        n_y = np.zeros((m, 4))
-        dist[:, 0], n_x[:, 0], n_y[:, 0] = rectangle_geometry(local, half_extents_m)
-        np.subtract(np.abs(local), half_extents_m, out=dist[:, 1:3])
-        n_x[:, 1] = np.copysign(1.0, local[:, 0])
-        n_y[:, 2] = np.copysign(1.0, local[:, 1])
-        if yaw_rad != 0.0:
-            c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-            n_x[:, :3], n_y[:, :3] = c * n_x[:, :3] - s * n_y[:, :3], s * n_x[:, :3] + c * n_y[:, :3]
-        px, py = points_base[:, :1], points_base[:, 1:]
-        r = np.sqrt(points_base[:, 0] ** 2 + points_base[:, 1] ** 2)
-        dist[:, 3] = r - radius_m
-        r_safe = np.where(r > 0.0, r, 1.0)
-        n_x[:, 3] = np.where(r > 0.0, points_base[:, 0] / r_safe, 1.0)
-        n_y[:, 3] = points_base[:, 1] / r_safe
-        g = px * n_y - py * n_x
-        g[:, 3] = 0.0
-        rho = np.maximum(px * n_x + py * n_y, 0.0)
-        rho[:, 3] = 0.0
-        valid = dist >= d_stop_m - 1e-6
-        none_valid = ~valid.any(axis=1)
-        if none_valid.any():
-            # Already within d_stop: keep any non-negative bound from shrinking (budget 0).
-            dn = dist[none_valid]
-            valid[none_valid] = dn >= np.minimum(0.0, dn.max(axis=1))[:, None]
-        # The Euclidean bound of a point facing a face is that face's bound: not a choice.
-        same = np.abs(dist[:, :1] - dist[:, 1:3]) <= 1e-12
-        valid[:, 0] &= ~(same & valid[:, 1:3]).any(axis=1)
-        return Candidates(n_x, n_y, g, rho, np.maximum(dist - d_stop_m, 0.0), valid)
+        # A compiled loop over the points: column 0 is rectangle_geometry's distance and normal,
+        # 1 and 2 the x and y face lines, 3 the circle (normal toward the point); g = p × n and
+        # ρ = max(n·p, 0) (both 0 for the circle). A bound is valid when ≥ d_stop (within 1e-6);
+        # a point already within d_stop keeps its non-negative bounds (budget 0), and the
+        # Euclidean bound of a point facing a face is that face's bound, not a choice.
+        hx, hy = half_extents_m
+        return Candidates(*_candidates(np.ascontiguousarray(points_base, dtype=np.float64),
+                                       np.ascontiguousarray(local, dtype=np.float64), float(hx),
+                                       float(hy), float(yaw_rad), float(radius_m), float(d_stop_m)))
 
     @staticmethod
     def stack(parts: list[Candidates]) -> Candidates:
@@ -180,25 +159,27 @@ class BudgetRows:
                  yaw_decel: float, delay_s: float, dt_s: float, yaw_share: float) -> None:
         self.c = cand
         self.a, self.alpha, self.tau, self.beta = decel, yaw_decel, delay_s, yaw_share
-        self.sign_g = np.where(cand.g >= 0.0, 1.0, -1.0)
-        self.abs_g = np.abs(cand.g)
-        self.need_l = self.linear_use(u_ref)
-        self.need_r = self.yaw_use(float(u_ref[2]))
-        if prev is None:
-            self.owed_l = np.zeros_like(self.need_l)
-            self.owed_r = np.zeros_like(self.need_r)
-            self.allowed = cand.valid
-        else:
-            self.owed_l = stopping_distance(cand.n_x * prev[0] + cand.n_y * prev[1] - decel * dt_s,
-                                            decel, delay_s)
+        ref_sign, ref_theta = self._yaw_terms(float(u_ref[2]))
+        has_prev = prev is not None
+        p0 = p1 = prev_sign = prev_theta = 0.0
+        if prev is not None:
+            p0, p1 = float(prev[0]), float(prev[1])
             w = float(prev[2])
-            self.owed_r = self.yaw_use(math.copysign(max(abs(w) - yaw_decel * dt_s, 0.0), w))
-            # The bound chosen last step still fits the braked previous command (its budget shrank
-            # by no more than one step travelled); where none fits, a point just appeared.
-            fits = cand.valid & (self.owed_l + self.owed_r <= cand.budget + 1e-12)
-            none = ~fits.any(axis=1)
-            fits[none] = cand.valid[none]
-            self.allowed = fits
+            prev_sign, prev_theta = self._yaw_terms(math.copysign(max(abs(w) - yaw_decel * dt_s, 0.0), w))
+        # need: the request's use of every bound; owed: that of the previous command braked once.
+        # The bound chosen last step still fits the braked previous command (its budget shrank by
+        # no more than one step travelled); where none fits, a point just appeared. (A compiled
+        # loop: linear_use and yaw_use, element by element.)
+        (self.sign_g, self.abs_g, self.need_l, self.need_r, self.owed_l, self.owed_r,
+         self.allowed) = _budget_setup(cand.n_x, cand.n_y, cand.g, cand.rho, cand.budget, cand.valid,
+                                       float(u_ref[0]), float(u_ref[1]), ref_sign, ref_theta,
+                                       has_prev, p0, p1, prev_sign, prev_theta, float(decel),
+                                       float(delay_s), float(dt_s))
+
+    def _yaw_terms(self, omega: float) -> tuple[float, float]:
+        """(sign of ω, 1 for 0; the yaw stopping angle Θ at ``omega``) of :meth:`yaw_use`."""
+        theta = float(stopping_distance(abs(omega), self.alpha, self.tau))
+        return (math.copysign(1.0, omega) if omega != 0.0 else 1.0), theta
 
     def linear_use(self, u: FloatArray) -> FloatArray:
         """(M, 4) linear stopping distance of every bound at the twist ``u`` [m]."""
@@ -212,8 +193,11 @@ class BudgetRows:
 
     def choose(self, u: FloatArray) -> NDArray[np.intp]:
         """(M,) per point the allowed bound with the most budget left at the twist ``u``."""
-        left = self.c.budget - self.linear_use(u) - self.yaw_use(float(u[2])) + _FACE_BONUS
-        chosen: NDArray[np.intp] = np.argmax(np.where(self.allowed, left, -np.inf), axis=1)
+        toward, theta = self._yaw_terms(float(u[2]))
+        c = self.c
+        chosen: NDArray[np.intp] = _choose(c.budget, c.n_x, c.n_y, self.sign_g, self.abs_g, c.rho,
+                                           self.allowed, _FACE_BONUS, float(u[0]), float(u[1]),
+                                           toward, theta, self.a, self.tau)
         return chosen
 
     def rows(self, k: NDArray[np.intp], speed_limit: float,
@@ -224,43 +208,13 @@ class BudgetRows:
         and, last, two yaw rows: the smallest bound on +ω and on −ω.
         """
         c = self.c
-        flat = np.arange(k.size) * c.budget.shape[1] + k  # one bound per point, as flat indices
-        e = c.budget.take(flat)
-        owed_l, owed_r = self.owed_l.take(flat), self.owed_r.take(flat)
-        extra_l = np.maximum(self.need_l.take(flat) - owed_l, 0.0)
-        extra = extra_l + np.maximum(self.need_r.take(flat) - owed_r, 0.0)
-        spare = e - owed_l - owed_r
-        # Spare budget goes where the request needs it; what remains is split by yaw_share.
-        fits = extra <= spare
-        budget_l = owed_l + np.where(fits, extra_l + (spare - extra) * (1.0 - self.beta),
-                                     spare * extra_l / np.maximum(extra, 1e-300))
-        short = spare < 0.0  # unrecoverable by the model: share in proportion to what is owed
-        if short.any():
-            budget_l[short] = e[short] * owed_l[short] / (owed_l[short] + owed_r[short])
-        budget_r = np.maximum(e - budget_l, 0.0)
-        v = braking_speed(budget_l, self.a, self.tau)
-        lin = np.flatnonzero(v < speed_limit)
-        A = np.zeros((lin.size + 2, 3))
-        A[:-2, 0] = c.n_x.take(flat[lin])
-        A[:-2, 1] = c.n_y.take(flat[lin])
-        A[-2, 2] = 1.0
-        A[-1, 2] = -1.0
-        b = np.empty(A.shape[0])
-        b[:-2] = v[lin]
-        b[-2:] = yaw_limit
-        # Largest stop angles toward / away from the point, from ρΘ²/2 ± |g|Θ = budget_r:
+        # A compiled loop over the points (the arithmetic, in order):
+        #   spare = e − owed_l − owed_r; spare budget goes where the request needs it, what
+        #   remains is split by yaw_share; when spare < 0 (unrecoverable by the model) the budget
+        #   is shared in proportion to what is owed; v = braking_speed(B_l).
+        # Largest stop angles toward / away from the point, from ρΘ²/2 ± |g|Θ = B_r:
         # toward 2B / (sqrt(g² + 2ρB) + |g|), away (sqrt(g² + 2ρB) + |g|) / ρ (∞ for ρ = 0).
-        abs_g, rho = self.abs_g.take(flat), c.rho.take(flat)
-        turns = np.flatnonzero((abs_g > 1e-12) | (rho > 1e-12))
-        if turns.size:
-            abs_g, rho, budget_r = abs_g[turns], rho[turns], budget_r[turns]
-            root_plus = np.sqrt(abs_g * abs_g + 2.0 * rho * budget_r) + abs_g
-            theta_toward = np.divide(2.0 * budget_r, root_plus, out=np.zeros_like(rho),
-                                     where=root_plus > 0.0)
-            w_toward = braking_speed(theta_toward, self.alpha, self.tau)
-            theta_away = np.divide(root_plus, rho, out=np.full_like(rho, np.inf), where=rho > 1e-12)
-            w_away = braking_speed(theta_away, self.alpha, self.tau)
-            positive = self.sign_g.take(flat[turns]) > 0.0
-            b[-2] = min(float(np.where(positive, w_toward, w_away).min()), yaw_limit)
-            b[-1] = min(float(np.where(positive, w_away, w_toward).min()), yaw_limit)
-        return A, b, lin
+        return _rows(np.ascontiguousarray(k, dtype=np.intp), c.budget, self.owed_l, self.owed_r,
+                     self.need_l, self.need_r, c.n_x, c.n_y, self.abs_g, c.rho, self.sign_g,
+                     float(self.beta), float(self.a), float(self.alpha), float(self.tau),
+                     float(speed_limit), float(yaw_limit))
