@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from loadshare.io_types import FloatArray
-from loadshare.safety.kernels import _backup_poses
+from loadshare.safety.kernels import _backup_poses, _min_clearance
 
 _MAX_STEPS = 400  # braking periods simulated at most (4 s at 100 Hz: more than any stop needs)
 _COARSE_SAMPLES = 6  # poses every point is checked at
@@ -53,15 +53,14 @@ def backup_poses(twist: FloatArray, dt_s: float, hold_s: float, decel: float,
 
 
 def _clearance_at(poses: FloatArray, points: FloatArray, hx: float, hy: float) -> FloatArray:
-    """(K, M) signed clearance of the rectangle at each pose to each point [m]."""
-    c = np.cos(poses[:, 2])[:, None]
-    s = np.sin(poses[:, 2])[:, None]
-    rx = points[None, :, 0] - poses[:, 0:1]
-    ry = points[None, :, 1] - poses[:, 1:2]
-    qx = np.abs(c * rx + s * ry) - hx
-    qy = np.abs(c * ry - s * rx) - hy
-    ox, oy = np.maximum(qx, 0.0), np.maximum(qy, 0.0)
-    return np.sqrt(ox * ox + oy * oy) + np.minimum(np.maximum(qx, qy), 0.0)
+    """(M,) smallest signed clearance of the rectangle over the poses to each point [m].
+
+    For each pose and point: the point in the rectangle's frame, then the signed distance
+    (:mod:`loadshare.footprint`'s formula); a compiled loop, minimum over the poses.
+    """
+    return _min_clearance(np.cos(poses[:, 2]), np.sin(poses[:, 2]),
+                          np.ascontiguousarray(poses[:, 0]), np.ascontiguousarray(poses[:, 1]),
+                          np.ascontiguousarray(points, dtype=np.float64), float(hx), float(hy))
 
 
 def _samples(swept: FloatArray, count: int) -> tuple[NDArray[np.intp], float]:
@@ -126,7 +125,7 @@ def backup_clearance(twist: FloatArray, points: FloatArray, half_extents_m: tupl
             return math.inf
     swept = sweep[:, 0] + radius * sweep[:, 1]
     idx, margin = _samples(swept, _COARSE_SAMPLES)
-    coarse = _clearance_at(poses[idx], points, hx, hy).min(axis=0) - margin
+    coarse = _clearance_at(poses[idx], points, hx, hy) - margin
     if idx.size == swept.size:
         return float(coarse.min())
     limit = -math.inf if threshold_m is None else threshold_m
@@ -134,7 +133,7 @@ def backup_clearance(twist: FloatArray, points: FloatArray, half_extents_m: tupl
     if not doubtful.any():
         return float(coarse.min())
     idx_fine, margin_fine = _samples(swept, _MAX_SAMPLES)
-    fine = _clearance_at(poses[idx_fine], points[doubtful], hx, hy).min(axis=0) - margin_fine
+    fine = _clearance_at(poses[idx_fine], points[doubtful], hx, hy) - margin_fine
     return min(float(fine.min()), float(coarse[~doubtful].min()) if (~doubtful).any() else math.inf)
 
 

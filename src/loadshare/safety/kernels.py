@@ -289,3 +289,36 @@ def _budget_setup(n_x: FloatArray, n_y: FloatArray, g: FloatArray, rho: FloatArr
             for k in range(cols):
                 allowed[i, k] = valid[i, k]
     return sign_g, abs_g, need_l, need_r, owed_l, owed_r, allowed
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _min_clearance(cos_yaw: FloatArray, sin_yaw: FloatArray, x: FloatArray, y: FloatArray,
+                   points: FloatArray, hx: float, hy: float) -> FloatArray:  # pragma: no cover
+    """(M,) smallest signed clearance over the K poses of the rectangle to each point [m].
+
+    Per pose and point: the point in the rectangle's frame, then the signed distance of
+    :mod:`loadshare.footprint`; the poses' cosines and sines come in computed by numpy.
+    """
+    k_poses = x.size
+    m = points.shape[0]
+    out = np.empty(m)
+    for i in range(m):
+        px = points[i, 0]
+        py = points[i, 1]
+        best = np.inf
+        for k in range(k_poses):
+            c = cos_yaw[k]
+            s = sin_yaw[k]
+            rx = px - x[k]
+            ry = py - y[k]
+            qx = abs(c * rx + s * ry) - hx
+            qy = abs(c * ry - s * rx) - hy
+            ox = max(qx, 0.0)
+            oy = max(qy, 0.0)
+            d = math.sqrt(ox * ox + oy * oy) + min(max(qx, qy), 0.0)
+            if d < best or math.isnan(d):
+                best = d
+                if math.isnan(d):
+                    break
+        out[i] = best
+    return out
