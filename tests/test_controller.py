@@ -210,3 +210,38 @@ def test_random_garbage_never_produces_a_non_finite_command(controller_factory) 
         assert np.all(np.isfinite(cmd.joint_velocities_radps))
         assert np.all(np.isfinite(cmd.joint_positions_target_rad))
         bench.apply(cmd.twist_base, cmd.joint_velocities_radps, 0.01)
+
+
+def test_runtime_damping_change_is_ramped_and_settles_at_the_new_force_over_damping(controller_factory) -> None:
+    controller, bench = controller_factory(ControllerParams(safety=SafetyParams(enabled=False)))
+    run(controller, bench, 0.1)
+    bench.wrench_human_grasp = np.array([11.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    before = run(controller, bench, 4.0)
+    v_old = before[-1].twist_base[0]
+    new = dataclasses.replace(
+        controller.params,
+        admittance=dataclasses.replace(controller.params.admittance, damping_base=(40.0, 10.0, 0.0, 0.0, 0.0, 4.0)),
+    )
+    controller.change_params(new, ramp_s=1.0)
+    after = run(controller, bench, 6.0)
+    vx = np.array([v_old] + [c.twist_base[0] for c in after])
+    # No jump: the largest change in one 10 ms cycle stays far below the old speed.
+    assert np.max(np.abs(np.diff(vx))) < 0.05 * v_old
+    deadband = controller.params.wrench.deadband_force_n
+    assert controller.params.admittance.damping_base[0] == 40.0
+    assert vx[-1] == pytest.approx((11.0 - deadband) / 40.0, rel=1e-3)
+
+
+def test_runtime_change_outside_the_admittance_or_to_an_unstable_set_is_refused(controller_factory) -> None:
+    from loadshare.errors import ParameterError
+
+    controller, _ = controller_factory()
+    other = dataclasses.replace(controller.params, rate_hz=50.0)
+    with pytest.raises(ParameterError, match="rate_hz"):
+        controller.change_params(other)
+    undamped = dataclasses.replace(
+        controller.params,
+        admittance=dataclasses.replace(controller.params.admittance, damping_base=(0.0, 10.0, 0.0, 0.0, 0.0, 4.0)),
+    )
+    with pytest.raises(ParameterError, match="damping_base"):
+        controller.change_params(undamped)

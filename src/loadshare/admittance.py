@@ -163,6 +163,12 @@ class TwoMassAdmittance:
         """How many matrix exponentials :meth:`step` computed so far (cold pieces)."""
         return self._discretisations
 
+    def set_state(self, state: AdmittanceState) -> None:
+        """Continue from ``state`` (e.g. another admittance's, when parameters change at run time)."""
+        self._s[:6] = _vec("x_error", state.x_error, 6)
+        self._s[6:12] = _vec("twist_ee_rel", state.twist_ee_rel, 6)
+        self._s[12:] = _vec("twist_base", state.twist_base, 6)[list(BASE_AXES)]
+
     def reset(self, x_error: ArrayLike | None = None) -> None:
         """Put the system at rest (v = w = 0) with error ``x_error`` (default zero).
 

@@ -18,13 +18,14 @@ MuJoCo.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
 from loadshare.admittance import TwoMassAdmittance, equilibrium_pose_base, x_error_from_poses
 from loadshare.costmap import Costmap
-from loadshare.errors import InputError
+from loadshare.errors import InputError, ParameterError
 from loadshare.footprint import footprint_half_extents
 from loadshare.ik import TaskPriorityIK
 from loadshare.input_check import InputFault, check_inputs
@@ -44,7 +45,7 @@ from loadshare.params import ControllerParams
 from loadshare.rotations import matrix_from_rotvec, rotvec_from_matrix
 from loadshare.safety.filter import SafetyFilter
 from loadshare.safety.limits import CommandLimiter, bound_ee_offset, joint_targets
-from loadshare.safety.param_check import require_stable
+from loadshare.safety.param_check import ParameterRamp, require_stable
 from loadshare.wrench import WrenchPipeline
 
 _LETHAL = 254  # costmap_2d LETHAL_OBSTACLE
@@ -110,6 +111,8 @@ class Controller:
         self._expected_beams: int | None = None
         self._last_target: FloatArray | None = None
         self._virtual_state_synced = False
+        self._ramp: ParameterRamp | None = None
+        self._ramp_t0_s: float | None = None
 
     # ------------------------------------------------------------------ requests
     def tare(self, wrench_ft: FloatArray | None = None, q_arm: FloatArray | None = None) -> None:
@@ -158,6 +161,42 @@ class Controller:
         self._last_t_s = None
         self._virtual_state_synced = False
 
+    def change_params(self, params: ControllerParams, ramp_s: float = 1.0) -> None:
+        """Change the admittance parameters at run time, blended over ``ramp_s`` (never a jump).
+
+        The virtual state carries over and every intermediate set is checked for stability at the
+        configured rate before the ramp starts.
+
+        Raises:
+            ParameterError: a group other than ``admittance`` differs (those need a new controller),
+                or an intermediate set is unstable (naming the field).
+        """
+        for f in dataclasses.fields(params):
+            if f.name != "admittance" and getattr(params, f.name) != getattr(self.params, f.name):
+                raise ParameterError(
+                    f.name, "changed", "only the admittance group can change at run time"
+                )
+        self._ramp = ParameterRamp(self.params, params, ramp_s)
+        self._ramp_t0_s = None
+
+    def _advance_ramp(self, t_s: float) -> None:
+        assert self._ramp is not None
+        if self._ramp_t0_s is None:
+            self._ramp_t0_s = t_s
+        duration = self._ramp.duration_s
+        fraction = 1.0 if duration <= 0.0 else (t_s - self._ramp_t0_s) / duration
+        blended = self._ramp.at_fraction(fraction)
+        if blended.admittance != self.params.admittance:
+            state = self.admittance.state
+            self.admittance = TwoMassAdmittance(blended.admittance)
+            self.admittance.set_state(state)
+            self.params = blended
+            self.p_eq_base, self.R_eq_base = equilibrium_pose_base(
+                self.params.admittance, self.params.robot
+            )
+        if fraction >= 1.0:
+            self._ramp = None
+
     # ------------------------------------------------------------------ the cycle
     def step(self, inputs: ControllerInputs, dt_s: float) -> ControllerCommands:
         """Run one control cycle.
@@ -199,6 +238,8 @@ class Controller:
             # Start (or resume) the virtual system where the arm really is, so nothing jumps.
             self.admittance.reset(self.measured_x_error(q_arm))
             self._virtual_state_synced = True
+        if self._ramp is not None:
+            self._advance_ramp(float(inputs.t_s))
         if self._tare_requested:
             self.wrench_pipeline.tare(wrench_ft, T_base_ft[:3, :3])
             self._tare_requested = False
