@@ -64,6 +64,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from loadshare.arrays import finite_vector as _vec
 from loadshare.errors import InputError
 from loadshare.params import AdmittanceParams, RobotParams
 from loadshare.rotations import matrix_from_quat, rotvec_from_matrix, yaw_matrix
@@ -113,16 +114,6 @@ class AdmittanceResult:
     dt_s: float
     dt_clamped: bool
     expm_computed: bool
-
-
-def _vec(name: str, value: ArrayLike, length: int) -> FloatArray:
-    try:
-        out = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} = {value!r}: must contain numbers only") from None
-    if out.shape != (length,) or not np.all(np.isfinite(out)):
-        raise InputError(f"{name} = {value!r}: must be {length} finite numbers")
-    return out
 
 
 class TwoMassAdmittance:

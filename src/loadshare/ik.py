@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from loadshare.arrays import finite_vector as _vector
 from loadshare.errors import InputError
 from loadshare.kinematics import RobotModel
 from loadshare.params import IKParams, LimitsParams
@@ -138,15 +139,6 @@ class IKResult:
     scale: float
     sigma_min: float
     clamped_joints: tuple[int, ...] = ()
-
-
-def _vector(name: str, value: ArrayLike, length: int) -> FloatArray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (length,):
-        raise InputError(f"{name} = shape {arr.shape}: must be ({length},)")
-    if not np.isfinite(arr).all():
-        raise InputError(f"{name} = {arr.tolist()}: must be finite (no NaN or Inf)")
-    return arr
 
 
 class TaskPriorityIK:

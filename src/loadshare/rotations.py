@@ -13,19 +13,10 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from loadshare.arrays import finite_vector as _vector
 from loadshare.errors import InputError
 
 FloatArray = NDArray[np.float64]
-
-
-def _vector(name: str, value: ArrayLike, length: int) -> FloatArray:
-    try:
-        out = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} = {value!r}: must contain numbers only") from None
-    if out.shape != (length,) or not np.all(np.isfinite(out)):
-        raise InputError(f"{name} = {value!r}: must be {length} finite numbers")
-    return out
 
 
 def _matrix3(name: str, value: ArrayLike) -> FloatArray:

@@ -35,20 +35,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from loadshare.arrays import finite_vector as _vec
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray
 from loadshare.params import IKParams, LimitsParams
 
 _STOP_ROUNDING = 1e-9  # a remainder this close to one step of deceleration is stopped at once
-
-
-def _vec(name: str, value: ArrayLike, length: int) -> FloatArray:
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.shape != (length,):
-        raise InputError(f"{name} has shape {arr.shape}: must be ({length},)")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} = {arr.tolist()}: must be finite (no NaN or Inf)")
-    return arr
 
 
 def _dt(dt_s: float) -> float:
