@@ -135,41 +135,35 @@ def check_inputs(
     faults: list[InputFault] = []
     tol = watchdog.future_tolerance_s
 
-    w = inputs.wrench
-    if w is None or not _vector_ok(w.wrench_ft, 6):
-        faults.append(
-            InputFault(
-                StatusCode.INVALID_INPUT,
-                "wrench",
-                "wrench.wrench_ft: must be 6 finite numbers [N, N·m]",
-            )
-        )
-    else:
-        faults += _stamp_faults("wrench", w.stamp_s, t, watchdog.wrench_timeout_s, tol)
-
-    o = inputs.odometry
-    if o is None or not _vector_ok(o.pose_odom, 3) or not _vector_ok(o.twist_base, 3):
-        faults.append(
-            InputFault(
-                StatusCode.INVALID_INPUT,
-                "odometry",
-                "odometry.pose_odom/twist_base: must be 3 finite numbers each",
-            )
-        )
-    else:
-        faults += _stamp_faults("odometry", o.stamp_s, t, watchdog.odometry_timeout_s, tol)
-
-    j = inputs.joints
-    if j is None or not _vector_ok(j.positions_rad, 6) or not _vector_ok(j.velocities_radps, 6):
-        faults.append(
-            InputFault(
-                StatusCode.INVALID_INPUT,
-                "joints",
-                "joints.positions_rad/velocities_radps: must be 6 finite numbers each",
-            )
-        )
-    else:
-        faults += _stamp_faults("joints", j.stamp_s, t, watchdog.joints_timeout_s, tol)
+    # (name, the input, its (field, length) vectors, timeout, what the message says is allowed)
+    vector_inputs = (
+        (
+            "wrench",
+            inputs.wrench,
+            (("wrench_ft", 6),),
+            watchdog.wrench_timeout_s,
+            "wrench.wrench_ft: must be 6 finite numbers [N, N·m]",
+        ),
+        (
+            "odometry",
+            inputs.odometry,
+            (("pose_odom", 3), ("twist_base", 3)),
+            watchdog.odometry_timeout_s,
+            "odometry.pose_odom/twist_base: must be 3 finite numbers each",
+        ),
+        (
+            "joints",
+            inputs.joints,
+            (("positions_rad", 6), ("velocities_radps", 6)),
+            watchdog.joints_timeout_s,
+            "joints.positions_rad/velocities_radps: must be 6 finite numbers each",
+        ),
+    )
+    for name, value, vectors, timeout_s, allowed in vector_inputs:
+        if value is None or not all(_vector_ok(getattr(value, f), n) for f, n in vectors):
+            faults.append(InputFault(StatusCode.INVALID_INPUT, name, allowed))
+        else:
+            faults += _stamp_faults(name, value.stamp_s, t, timeout_s, tol)
 
     for name, scan in (("scan", inputs.scan), ("rear_scan", inputs.rear_scan)):
         if scan is None:
