@@ -741,22 +741,28 @@ def to_dict(obj: object) -> dict[str, Any]:
     return out
 
 
-def load_params(path: str | os.PathLike[str]) -> ControllerParams:
-    """Read a :class:`ControllerParams` from a YAML file (missing keys keep the thesis defaults)."""
+def read_yaml_file(path: str | os.PathLike[str], label: str = "params file") -> Any:
+    """The parsed YAML content of ``path``.
+
+    Raises:
+        ParameterError: unreadable file or invalid YAML, naming ``label`` and the path.
+    """
     p = Path(path)
     try:
         text = p.read_text()
     except OSError as exc:
-        raise ParameterError(
-            "params file", str(p), f"must be a readable file ({exc.strerror})"
-        ) from None
+        raise ParameterError(label, str(p), f"must be a readable file ({exc.strerror})") from None
     try:
-        data = yaml.safe_load(text)
+        return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ParameterError(
-            "params file", str(p), f"must be valid YAML ({str(exc).splitlines()[0]})"
+            label, str(p), f"must be valid YAML ({str(exc).splitlines()[0]})"
         ) from None
-    return from_dict(ControllerParams, data)
+
+
+def load_params(path: str | os.PathLike[str]) -> ControllerParams:
+    """Read a :class:`ControllerParams` from a YAML file (missing keys keep the thesis defaults)."""
+    return from_dict(ControllerParams, read_yaml_file(path))
 
 
 def save_params(params: ControllerParams, path: str | os.PathLike[str]) -> None:

@@ -20,11 +20,15 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
-
 from loadshare.errors import ParameterError
 from loadshare.kinematics import ARM_JOINT_NAMES
-from loadshare.params import ControllerParams, from_dict, require_choice, require_scalar
+from loadshare.params import (
+    ControllerParams,
+    from_dict,
+    read_yaml_file,
+    require_choice,
+    require_scalar,
+)
 
 ArmCommand = Literal["velocity", "position", "action", "both"]
 LoopTrigger = Literal["timer", "wrench"]
@@ -216,16 +220,5 @@ def load_node_config(path: str | os.PathLike[str] | None = None) -> NodeConfig:
         ParameterError: unreadable file, invalid YAML, unknown key or bad value (naming the key).
     """
     p = default_config_path() if path is None else Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ParameterError(
-            "config file", str(p), f"must be a readable file ({exc.strerror})"
-        ) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ParameterError(
-            "config file", str(p), f"must be valid YAML ({str(exc).splitlines()[0]})"
-        ) from None
+    data = read_yaml_file(p, "config file")
     return config_from_dict(data)
