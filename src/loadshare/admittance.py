@@ -64,6 +64,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from loadshare.arrays import all_finite
 from loadshare.arrays import finite_vector as _vec
 from loadshare.errors import InputError
 from loadshare.params import AdmittanceParams, RobotParams
@@ -343,7 +344,7 @@ def x_error_from_poses(
         (6,) [m, rad] (position error, rotation vector), base axes.
     """
     T = np.asarray(T_base_grasp, dtype=np.float64)
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+    if T.shape != (4, 4) or not all_finite(T):
         raise InputError(f"T_base_grasp = {T_base_grasp!r}: must be a finite 4×4 matrix")
     p_eq = _vec("p_eq_base", p_eq_base, 3)
     R_eq = np.asarray(R_eq_base, dtype=np.float64)

@@ -2,10 +2,26 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from loadshare.errors import InputError
+
+# Up to this many elements a Python loop over math.isfinite beats numpy's ufunc + reduction.
+_SMALL = 64
+
+
+def all_finite(a: NDArray[np.floating]) -> bool:
+    """True iff every element of the float array ``a`` is finite (no NaN, no ±Inf).
+
+    The same answer as ``np.all(np.isfinite(a))``, several times faster on the small vectors and
+    matrices of the control cycle (this check runs dozens of times per cycle).
+    """
+    if a.size <= _SMALL:
+        return all(map(math.isfinite, a.ravel().tolist()))
+    return bool(np.isfinite(a).all())
 
 
 def finite_vector(name: str, value: ArrayLike, length: int) -> NDArray[np.float64]:
@@ -20,7 +36,7 @@ def finite_vector(name: str, value: ArrayLike, length: int) -> NDArray[np.float6
         raise InputError(f"{name} = {value!r}: must contain numbers only") from None
     if out.shape != (length,):
         raise InputError(f"{name} has shape {out.shape}: must be ({length},)")
-    if not np.all(np.isfinite(out)):
+    if not all_finite(out):
         raise InputError(
             f"{name} = {out.tolist()}: must be {length} finite numbers (no NaN or Inf)"
         )

@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from loadshare.admittance import TwoMassAdmittance, equilibrium_pose_base, x_error_from_poses
+from loadshare.arrays import all_finite
 from loadshare.costmap import Costmap
 from loadshare.errors import InputError, ParameterError
 from loadshare.footprint import footprint_half_extents
@@ -407,7 +408,8 @@ class Controller:
                 )
         for (name, _), (scan, pose_laser) in zip(fresh, observations, strict=True):
             self._scan_points_odom[name] = _scan_points_odom(scan, pose_laser)
-        self._gather_filter_points()
+        if self.safety_filter is not None:  # only the filter reads them
+            self._gather_filter_points()
         for name, scan in fresh:
             if name == "scan":
                 self._last_scan_stamp_s = float(scan.stamp_s)
@@ -445,7 +447,7 @@ class Controller:
         )
         try:
             hold = np.asarray(inputs.joints.positions_rad, dtype=np.float64)
-            if hold.shape != (6,) or not np.all(np.isfinite(hold)):
+            if hold.shape != (6,) or not all_finite(hold):
                 raise ValueError
         except (AttributeError, TypeError, ValueError):
             hold = self._last_target if self._last_target is not None else np.zeros(6)

@@ -35,8 +35,9 @@ Grid convention: ``costs[j, i]``, ``i`` along odom x, ``j`` along odom y (costma
 * Clearing [ObstacleLayer::raytraceFreespace]: none at all if the sensor origin is off the map;
   each end is clipped to the map in the order x-min, y-min, x-max (to ``end − 0.001``), y-max, then
   costmap_2d's Bresenham runs from the origin cell to the end cell inclusive, limited to
-  ``ceil(raytrace_range/res)`` cells [Costmap2D::raytraceLine, bresenham2D, cellDistance]. Rays are
-  traced in closed form for all of them at once (:func:`ray_offsets`) and cached by (Δi, Δj).
+  ``ceil(raytrace_range/res)`` cells [Costmap2D::raytraceLine, bresenham2D, cellDistance]. The
+  clearing runs compiled (:func:`_clear_rays`, once per distinct end cell) with the same closed
+  form as :func:`ray_offsets`, which traces many rays at once in numpy for the footprint outline.
 * Marking: a point marks LETHAL (254) iff its squared distance to the sensor origin is
   ``< obstacle_range²`` and it lies on the map.
 * Footprint [Costmap2DROS, footprint.cpp]: written to the parameter server with ``ostream``'s 6
@@ -263,6 +264,47 @@ def line_cells_flat(x0: ArrayLike, y0: ArrayLike, x1: ArrayLike, y1: ArrayLike, 
     return flat[np.arange(offsets.shape[1])[None, :] < counts[:, None]]
 
 
+@numba.njit(cache=True, nogil=True)
+def _clear_rays(layer: NDArray[np.uint8], start: int, ends: NDArray[np.int64], size_x: int,
+                max_length: int, seen: NDArray[np.bool_]) -> None:  # pragma: no cover (compiled)
+    """Set FREE every cell ``raytraceLine`` visits from flat cell ``start`` to each of ``ends``.
+
+    The same closed form as :func:`ray_offsets` (Bresenham with the error term starting at da/2),
+    one ray per distinct end cell (rays to the same cell are the same ray).
+
+    Args:
+        layer: (size_y, size_x) C-contiguous obstacle layer, updated in place.
+        start: flat index of the ray origin's cell.
+        ends: flat indices of the end cells (duplicates allowed).
+        size_x: [cells] row length.
+        max_length: [cells] costmap_2d's ``max_length``.
+        seen: (size_x·size_y,) scratch, all False on entry and on return.
+    """
+    flat = layer.ravel()
+    x0, y0 = start % size_x, start // size_x
+    for e in range(ends.size):
+        end_cell = ends[e]
+        if seen[end_cell]:
+            continue
+        seen[end_cell] = True
+        dx, dy = end_cell % size_x - x0, end_cell // size_x - y0
+        adx, ady = abs(dx), abs(dy)
+        dist = math.hypot(dx, dy)
+        scale = 1.0 if dist == 0.0 else min(1.0, max_length / dist)
+        step_x = 1 if dx > 0 else -1
+        step_y = size_x if dy > 0 else -size_x
+        if adx >= ady:
+            da, db, step_a, step_b = adx, ady, step_x, step_y
+        else:
+            da, db, step_a, step_b = ady, adx, step_y, step_x
+        n = min(int(scale * da), da)
+        half, denom = da // 2, max(da, 1)
+        for k in range(n + 1):
+            flat[start + k * step_a + ((half + k * db) // denom) * step_b] = 0
+    for e in range(ends.size):
+        seen[ends[e]] = False
+
+
 # --------------------------------------------------------------------------------------------------
 # inflation queue (InflationLayer::updateCosts)
 # --------------------------------------------------------------------------------------------------
@@ -451,8 +493,7 @@ class Costmap:
         self._need_reinflation = True
         self._last_bounds = (-_FLT_MAX, -_FLT_MAX, _FLT_MAX, _FLT_MAX)
         self._cos_sin_cache: dict[tuple[int, float, float], NDArray[np.float64]] = {}
-        self._ray_table: NDArray[np.int32] | None = None  # rays by (Δi, Δj), traced on first use
-        self._ray_count: NDArray[np.int32] | None = None
+        self._ray_seen = np.zeros(self._size_x * self._size_y, dtype=np.bool_)  # _clear_rays scratch
         self._footprint_cache: dict[tuple[tuple[int, ...], tuple[int, ...]], IntArray] = {}
 
     # ---------------------------------------------------------------------------------- views
@@ -709,33 +750,14 @@ class Costmap:
         if not ok.any():
             return
         wx, wy = wx[ok], wy[ok]
-        is_end = np.zeros(self._size_x * self._size_y, dtype=bool)
-        is_end[y1[ok] * self._size_x + x1[ok]] = True
-        ends = np.flatnonzero(is_end)  # rays to the same end cell are the same ray
-        base = start[1] * self._size_x + start[0]
-        self._layer.reshape(-1)[base + self._rays(ends, start)] = FREE_SPACE
+        _clear_rays(self._layer, start[1] * self._size_x + start[0],
+                    y1[ok] * self._size_x + x1[ok], self._size_x, self._cell_raytrace_range,
+                    self._ray_seen)
         dx, dy = wx - ox, wy - oy
         with np.errstate(divide="ignore", invalid="ignore"):
             scale = np.minimum(1.0, self._params.raytrace_range_m / np.hypot(dx, dy))
         scale[np.isnan(scale)] = 1.0  # std::min(1.0, NaN) is 1.0
         _touch(bounds, ox + dx * scale, oy + dy * scale)
-
-    def _rays(self, ends: IntArray, start: tuple[int, int]) -> NDArray[np.int32]:
-        """Cached offsets of the rays from ``start`` to the flat cells ``ends``, rows padded."""
-        sx, sy = self._size_x, self._size_y
-        ray_id = (ends // sx - start[1] + sy - 1) * (2 * sx - 1) + (ends % sx - start[0] + sx - 1)
-        if self._ray_table is None or self._ray_count is None:
-            n_rays = (2 * sx - 1) * (2 * sy - 1)
-            n_steps = min(self._cell_raytrace_range, max(sx, sy)) + 1
-            self._ray_table = np.empty((n_rays, n_steps), dtype=np.int32)  # untouched until used
-            self._ray_count = np.zeros(n_rays, dtype=np.int32)  # 0: not traced yet
-        missing = ray_id[self._ray_count[ray_id] == 0]
-        if missing.size:
-            dx = missing % (2 * sx - 1) - (sx - 1)
-            dy = missing // (2 * sx - 1) - (sy - 1)
-            self._ray_table[missing], self._ray_count[missing] = ray_offsets(
-                dx, dy, sx, self._cell_raytrace_range, self._ray_table.shape[1])
-        return self._ray_table[ray_id, :int(self._ray_count[ray_id].max())]
 
     def _mark(self, obs: Observation, bounds: list[float]) -> None:
         if obs.points_odom.shape[0] == 0:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from loadshare.arrays import all_finite
 from loadshare.io_types import ControllerInputs, ScanInput, StatusCode
 from loadshare.params import WatchdogParams
 
@@ -36,7 +37,7 @@ def _vector_ok(value: object, length: int) -> bool:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
         return False
-    return arr.shape == (length,) and bool(np.all(np.isfinite(arr)))
+    return arr.shape == (length,) and all_finite(arr)
 
 
 def _stamp_faults(

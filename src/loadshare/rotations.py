@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from loadshare.arrays import all_finite
 from loadshare.arrays import finite_vector as _vector
 from loadshare.errors import InputError
 
@@ -24,7 +25,7 @@ def _matrix3(name: str, value: ArrayLike) -> FloatArray:
         out = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
         raise InputError(f"{name} = {value!r}: must contain numbers only") from None
-    if out.shape != (3, 3) or not np.all(np.isfinite(out)):
+    if out.shape != (3, 3) or not all_finite(out):
         raise InputError(f"{name} = {value!r}: must be a finite 3×3 matrix")
     return out
 

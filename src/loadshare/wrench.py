@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from loadshare.arrays import all_finite
 from loadshare.errors import InputError
 from loadshare.params import WrenchParams
 
@@ -153,7 +154,7 @@ class WrenchPipeline:
             InputError: if the reading is not finite or saturated (a bias from it would be wrong).
         """
         w = _as_shape("wrench_ft", wrench_ft, (6,))
-        if not np.all(np.isfinite(w)):
+        if not all_finite(w):
             raise InputError(f"wrench_ft = {w.tolist()}: tare needs a finite reading")
         if np.any(np.abs(w) > self._limits):
             raise InputError(
@@ -190,13 +191,13 @@ class WrenchPipeline:
         w = _as_shape("wrench_ft", wrench_ft, (6,))
         R = _as_shape("R_base_ft", R_base_ft, (3, 3))
         r = _as_shape("p_ft_grasp_base", p_ft_grasp_base, (3,))
-        if not (np.all(np.isfinite(R)) and np.all(np.isfinite(r)) and math.isfinite(dt_s)):
+        if not (all_finite(R) and all_finite(r) and math.isfinite(dt_s)):
             raise InputError(
                 f"R_base_ft, p_ft_grasp_base, dt_s = {R.tolist()}, {r.tolist()}, {dt_s}: "
                 "must be finite"
             )
         compensated = w - self._bias_ft - self.gravity_wrench_ft(R)
-        non_finite = not bool(np.all(np.isfinite(w)))
+        non_finite = not all_finite(w)
         saturated = (not non_finite) and bool(np.any(np.abs(w) > self._limits))
         if non_finite or saturated:
             return WrenchResult(np.zeros(6), saturated, non_finite, compensated, np.zeros(6))

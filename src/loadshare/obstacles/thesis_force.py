@@ -30,6 +30,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from loadshare.arrays import all_finite
 from loadshare.costmap import Costmap
 from loadshare.errors import InputError, ParameterError
 
@@ -55,14 +56,19 @@ def cost_gradient_odom(costmap: Costmap, xy_odom: ArrayLike) -> NDArray[np.float
     size_x, size_y = costmap.size_cells
     if i0 < 1 or j0 < 1 or i0 + 2 > size_x - 1 or j0 + 2 > size_y - 1:
         return None
-    block = costmap.published[j0 - 1:j0 + 3, i0 - 1:i0 + 3].astype(np.float64)  # rows j0−1 … j0+2
-    if block.min() < 0:
+    # rows j0−1 … j0+2, columns i0−1 … i0+2, as Python ints (a 4 × 4 block: numpy costs more here)
+    b = costmap.published[j0 - 1:j0 + 3, i0 - 1:i0 + 3].tolist()
+    if min(min(row) for row in b) < 0:
         return None
-    g_x = (block[1:3, 2:4] - block[1:3, 0:2]) / (2.0 * res)  # at centres (j0 + r, i0 + c)
-    g_y = (block[2:4, 1:3] - block[0:2, 1:3]) / (2.0 * res)
     tx, ty = fx - i0, fy - j0
-    weights = np.array([[(1 - ty) * (1 - tx), (1 - ty) * tx], [ty * (1 - tx), ty * tx]])
-    return np.array([float((weights * g_x).sum()), float((weights * g_y).sum())])
+    two_res = 2.0 * res
+    g_x = g_y = 0.0
+    for r, wy in ((0, 1.0 - ty), (1, ty)):  # central differences at the centres (j0 + r, i0 + c)
+        for c, wx in ((0, 1.0 - tx), (1, tx)):
+            w = wy * wx
+            g_x += w * ((b[r + 1][c + 2] - b[r + 1][c]) / two_res)
+            g_y += w * ((b[r + 2][c + 1] - b[r][c + 1]) / two_res)
+    return np.array([g_x, g_y])
 
 
 def thesis_obstacle_force(costmap: Costmap, pose_base_odom: ArrayLike,
@@ -81,7 +87,7 @@ def thesis_obstacle_force(costmap: Costmap, pose_base_odom: ArrayLike,
             or k_obs < 0:
         raise ParameterError("k_obs", k_obs, "must be a finite number >= 0")
     pose = np.asarray(pose_base_odom, dtype=np.float64).ravel()
-    if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+    if pose.shape != (3,) or not all_finite(pose):
         raise InputError(f"pose_base_odom = {pose.tolist()}: must be 3 finite numbers "
                          "(x, y [m], yaw [rad])")
     gradient = cost_gradient_odom(costmap, pose[:2])

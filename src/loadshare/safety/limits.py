@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from loadshare.arrays import all_finite
 from loadshare.arrays import finite_vector as _vec
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray
@@ -164,26 +165,51 @@ def joint_speed_caps(q_arm: FloatArray, limits: LimitsParams,
     Within ``margin_rad`` of a limit the speed toward it falls linearly to zero at the limit (the
     cap of :class:`loadshare.ik.TaskPriorityIK`).
     """
-    speed = np.asarray(limits.joint_speed_radps)
-    lower = np.asarray(limits.joint_lower_rad)
-    upper = np.asarray(limits.joint_upper_rad)
-    if margin_rad > 0.0:
-        up = np.clip((upper - q_arm) / margin_rad, 0.0, 1.0)
-        down = np.clip((q_arm - lower) / margin_rad, 0.0, 1.0)
-    else:
-        up = (q_arm < upper).astype(np.float64)
-        down = (q_arm > lower).astype(np.float64)
-    return speed * up, -speed * down
+    up, down = [], []
+    for q, speed, lower, upper in zip(q_arm.tolist(), limits.joint_speed_radps,
+                                      limits.joint_lower_rad, limits.joint_upper_rad, strict=True):
+        if margin_rad > 0.0:
+            f_up = min(max((upper - q) / margin_rad, 0.0), 1.0)
+            f_down = min(max((q - lower) / margin_rad, 0.0), 1.0)
+        else:
+            f_up, f_down = float(q < upper), float(q > lower)
+        up.append(speed * f_up)
+        down.append(-speed * f_down)
+    return np.array(up), np.array(down)
 
 
 def _arm_speed_scale(qdot: FloatArray, cap_up: FloatArray, cap_down: FloatArray,
                      J_tool_lin: FloatArray | None, limits: LimitsParams) -> float:
-    mags = [np.abs(qdot), np.where(qdot > 0.0, qdot, 0.0), np.where(qdot < 0.0, -qdot, 0.0)]
-    bounds = [np.asarray(limits.joint_speed_radps), cap_up, -cap_down]
+    """:func:`scale_for` of the joint speeds, the position caps and the tool speed (plain floats).
+
+    The bounds per joint: |q̇| ≤ speed, q̇ ≤ cap_up where q̇ > 0, −q̇ ≤ −cap_down where q̇ < 0.
+    """
+    s = 1.0
+    for v, speed, up, down in zip(qdot.tolist(), limits.joint_speed_radps, cap_up.tolist(),
+                                  cap_down.tolist(), strict=True):
+        a = abs(v)
+        if a > speed:
+            s = min(s, speed / a)
+        if v > 0.0 and v > up:
+            s = min(s, up / v)
+        elif v < 0.0 and a > -down:
+            s = min(s, -down / a)
     if J_tool_lin is not None:
-        mags.append(np.array([float(np.linalg.norm(J_tool_lin @ qdot))]))
-        bounds.append(np.array([limits.tool_speed_mps]))
-    return scale_for(np.concatenate(mags), np.concatenate(bounds))
+        tool = J_tool_lin @ qdot
+        speed_tool = math.sqrt(float(tool @ tool))  # as numpy.linalg.norm computes it
+        if speed_tool > limits.tool_speed_mps:
+            s = min(s, limits.tool_speed_mps / speed_tool)
+    return s
+
+
+def _accel_scale(change: FloatArray, accel: tuple[float, ...], dt_s: float) -> float:
+    """:func:`scale_for` of |change| against ``accel · dt_s`` (plain floats)."""
+    s = 1.0
+    for c, a in zip(change.tolist(), accel, strict=True):
+        bound = a * dt_s
+        if abs(c) > bound:
+            s = min(s, bound / abs(c))
+    return s
 
 
 def limit_joint_velocities(qdot_arm: ArrayLike, qdot_prev: ArrayLike, q_arm: ArrayLike, dt_s: float,
@@ -211,14 +237,14 @@ def limit_joint_velocities(qdot_arm: ArrayLike, qdot_prev: ArrayLike, q_arm: Arr
     J_lin = None
     if J_tool is not None:
         J = np.asarray(J_tool, dtype=np.float64)
-        if J.ndim != 2 or J.shape[1] != 6 or J.shape[0] not in (3, 6) or not np.all(np.isfinite(J)):
+        if J.ndim != 2 or J.shape[1] != 6 or J.shape[0] not in (3, 6) or not all_finite(J):
             raise InputError(f"J_tool has shape {J.shape}: must be a finite (3, 6) or (6, 6) matrix")
         J_lin = J[:3]
     cap_up, cap_down = joint_speed_caps(q, limits, margin_rad)
     s_v = _arm_speed_scale(qd, cap_up, cap_down, J_lin, limits)
     q1 = s_v * qd
     change = q1 - prev
-    s_a = scale_for(np.abs(change), np.asarray(limits.joint_accel_radps2) * dt)
+    s_a = _accel_scale(change, limits.joint_accel_radps2, dt)
     q2 = prev + s_a * change
     if _arm_speed_scale(q2, cap_up, cap_down, J_lin, limits) >= 1.0:
         return LimitedVector(q2, s_v, s_a, False)
@@ -269,7 +295,7 @@ def controlled_stop_joints(qdot_prev: ArrayLike, dt_s: float, limits: LimitsPara
         (6,) ``qdot_prev · (1 − f)`` with the largest f ≤ 1 every joint acceleration limit allows.
     """
     prev = _vec("qdot_prev", qdot_prev, 6)
-    f = scale_for(np.abs(prev), np.asarray(limits.joint_accel_radps2) * _dt(dt_s))
+    f = _accel_scale(prev, limits.joint_accel_radps2, _dt(dt_s))
     return prev * (0.0 if f >= 1.0 - _STOP_ROUNDING else 1.0 - f)
 
 
