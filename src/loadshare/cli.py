@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections.abc import Sequence
 from typing import Any
 
 from loadshare.errors import LoadshareError
+from loadshare.json_out import nonfinite_to_null
 
 
 def _json_default(o: object) -> object:
@@ -23,21 +23,10 @@ def _json_default(o: object) -> object:
     return str(o)
 
 
-def _clean(obj: Any) -> Any:
-    """JSON has no NaN/Inf: write them as null (the field then reads 'not available')."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    return obj
-
-
 def _emit(figures: dict[str, Any], as_json: bool, human: str) -> None:
     if as_json:
         print(human, file=sys.stderr)
-        print(json.dumps(_clean(figures), default=_json_default))
+        print(json.dumps(nonfinite_to_null(figures), default=_json_default))
     else:
         print(human)
 
@@ -158,7 +147,7 @@ def _cmd_ros_demo(args: argparse.Namespace) -> int:
 
     metrics = ros_demo(args.scenario, json=args.json, out_dir=args.out, seed=args.seed)
     if args.json:
-        print(json.dumps(_clean(metrics), default=_json_default))
+        print(json.dumps(nonfinite_to_null(metrics), default=_json_default))
     return 0
 
 

@@ -31,6 +31,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 
+from loadshare.json_out import nonfinite_to_null
 from loadshare.params import ControllerParams, ObstacleModel, require_choice, write_text_atomic
 from loadshare.report.plots import new_figure, save_figure
 from loadshare.report.rundata import RunData, load_run, obstacle_outline_m
@@ -113,19 +114,9 @@ def compare(
             write_compare_plots(sc.name, runs, out)
     results = {"results": rows}
     if out is not None:
-        write_text_atomic(out / JSON_FILE, json.dumps(_json_clean(results), indent=2) + "\n")
+        write_text_atomic(out / JSON_FILE, json.dumps(nonfinite_to_null(results), indent=2) + "\n")
         write_text_atomic(out / TABLE_FILE, markdown_table(rows, list(params)))
     return results
-
-
-def _json_clean(obj: Any) -> Any:
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _json_clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_clean(v) for v in obj]
-    return obj
 
 
 def _cell(value: Any) -> str:

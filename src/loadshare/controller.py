@@ -108,6 +108,7 @@ class Controller:
         self._enabled = True
         self._tare_requested = False
         self._last_scan_stamp_s: float | None = None
+        self._last_rear_scan_stamp_s: float | None = None  # None: no rear LIDAR heard from yet
         self._last_t_s: float | None = None
         self._expected_beams: int | None = None
         self._last_target: FloatArray | None = None
@@ -159,6 +160,7 @@ class Controller:
         self._scan_points_odom = {}
         self._filter_points_odom = np.zeros((0, 2))
         self._last_scan_stamp_s = None
+        self._last_rear_scan_stamp_s = None
         self._last_t_s = None
         self._virtual_state_synced = False
 
@@ -414,24 +416,41 @@ class Controller:
             if name == "scan":
                 self._last_scan_stamp_s = float(scan.stamp_s)
                 self._expected_beams = int(np.asarray(scan.ranges_m).size)
+            else:
+                self._last_rear_scan_stamp_s = float(scan.stamp_s)
 
     def _scan_staleness(
         self, inputs: ControllerInputs, faults: list[InputFault]
     ) -> list[InputFault]:
-        if inputs.scan is not None or any(f.input == "scan" for f in faults):
-            return []
-        if self._last_scan_stamp_s is None:
-            return [InputFault(StatusCode.STALE_INPUT, "scan", "scan: none received yet")]
-        age = inputs.t_s - self._last_scan_stamp_s
-        if age > self.params.watchdog.scan_timeout_s:
-            return [
-                InputFault(
-                    StatusCode.STALE_INPUT,
-                    "scan",
-                    f"scan is {age:.3f} s old: must be at most {self.params.watchdog.scan_timeout_s:.3f} s",
+        """Age faults of the scans in a cycle that brings none.
+
+        The front scan is required from the start. The rear scan is optional, but once a rear
+        LIDAR has been heard from it is watched like the front one: a rear sensor that goes silent
+        is a fault (a controlled stop), not a silent loss of coverage behind the robot.
+        """
+        out = []
+        timeout = self.params.watchdog.scan_timeout_s
+        watched = (
+            ("scan", inputs.scan, self._last_scan_stamp_s, True),
+            ("rear_scan", inputs.rear_scan, self._last_rear_scan_stamp_s, False),
+        )
+        for name, scan, last_stamp_s, required in watched:
+            if scan is not None or any(f.input == name for f in faults):
+                continue
+            if last_stamp_s is None:
+                if required:
+                    out.append(InputFault(StatusCode.STALE_INPUT, name, f"{name}: none received yet"))
+                continue
+            age = inputs.t_s - last_stamp_s
+            if age > timeout:
+                out.append(
+                    InputFault(
+                        StatusCode.STALE_INPUT,
+                        name,
+                        f"{name} is {age:.3f} s old: must be at most {timeout:.3f} s",
+                    )
                 )
-            ]
-        return []
+        return out
 
     def _stop(
         self, inputs: ControllerInputs, faults: list[InputFault], dt_s: float

@@ -8,7 +8,8 @@ Each episode is a short random scenario for the simulator (:func:`loadshare.sim.
   part of the arm that can swing out of the footprint (the upper arm's capsule starts at about
   0.35 m) and the carried board (0.8 m), so contacts measure the safety layer's scope, the base
   footprint; and they start where the front LIDAR can see them (bearing within ±125° of the
-  laser), because the Thing has no rear LIDAR and nothing can avoid what it never saw.
+  laser), because the campaign's Thing has the front LIDAR only (as in the thesis; the simulator's
+  optional rear LIDAR is not switched on here) and nothing can avoid what it never saw.
 * **human** — a force profile on the board's end: a pull toward the nearest obstacle, sudden jerks
   (pulses in random directions), a push backwards or sideways, or an oscillating pull, with
   magnitudes log-uniform in 8–300 N (30–300 N for jerks); half of them with a torque about z of

@@ -34,7 +34,7 @@ def test_every_builtin_scenario_is_deterministic_and_finite(name: str) -> None:
             continue
         assert np.array_equal(x, y), key
         if x.dtype.kind == "f":
-            if key == "scan_ranges_m":  # REP 117: ±Inf are valid ranges, NaN never
+            if key in ("scan_ranges_m", "rear_scan_ranges_m"):  # REP 117: ±Inf valid, NaN never
                 assert not np.isnan(x).any()
             else:
                 assert np.isfinite(x).all(), key

@@ -151,7 +151,7 @@ def test_an_unknown_builtin_name_lists_the_builtins() -> None:
         (
             _with(faults=[{"sensor": "gps", "kind": "nan", "start_s": 0, "end_s": 1}]),
             "faults[0].sensor",
-            "'wrench', 'scan', 'odometry', 'joints'",
+            "'wrench', 'scan', 'rear_scan', 'odometry', 'joints'",
         ),
         (
             _with(faults=[{"sensor": "scan", "kind": "delay", "start_s": 0, "end_s": 1}]),

@@ -33,6 +33,8 @@ obstacle_positions_odom  (N, M, 3) obstacle centres
 control_step_us          (N,)      wall time of Controller.step (not deterministic)
 scan_t_s                 (S,)      stamps of every LaserScan delivered; ``scan_ranges_m``
                                    (S, B) float32, ``scan_pose_odom`` (S, 3) odometry then
+rear_scan_t_s            (R,)      the same for the rear LIDAR (``rear_scan_ranges_m``,
+                                   ``rear_scan_pose_odom``); only with ``sensors.rear_lidar``
 ======================== ========= ==========================================================
 
 plus ``meta_json`` (scenario, parameters, obstacles, regions, scan geometry, footprint, seed).

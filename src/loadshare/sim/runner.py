@@ -6,7 +6,10 @@ t = 0 the robot stands still for a moment with the human holding their share of 
 sensor is tared with the mean reading of the last 0.5 s of it (the partner holding still, nobody
 pushing).
 
-The recording and its keys are described in :mod:`loadshare.sim.recording`.
+The recording and its keys are described in :mod:`loadshare.sim.recording`. With the rear LIDAR on
+(``sensors: {rear_lidar: true}``) the recording also has ``rear_scan_t_s`` (S,), ``rear_scan_ranges_m``
+(S, B) float32 and ``rear_scan_pose_odom`` (S, 3), like the front scan's keys (empty without
+``record_scans``), and the metadata a ``rear_scan`` entry; without it neither exists.
 """
 
 from __future__ import annotations
@@ -108,9 +111,33 @@ def _twists(sim: Simulator) -> tuple[FloatArray, FloatArray, FloatArray, FloatAr
     )
 
 
+def _laser_pose_base(sim: Simulator, body_id: int) -> list[float]:
+    """(x, y, yaw) of a laser body in ``base_link`` [m, m, rad], from the current state."""
+    d, i_base = sim.data, sim.sim.body["base_link"]
+    R_odom_base = d.xmat[i_base].reshape(3, 3)
+    R_base_laser = R_odom_base.T @ d.xmat[body_id].reshape(3, 3)
+    p = R_odom_base.T @ (d.xpos[body_id] - d.xpos[i_base])
+    return [float(p[0]), float(p[1]), math.atan2(R_base_laser[1, 0], R_base_laser[0, 0])]
+
+
+def _rear_scan_arrays(
+    stamps_s: list[float], ranges_m: list[NDArray[np.float32]], poses: list[FloatArray], beams: int
+) -> dict[str, NDArray[Any]]:
+    """The recorded rear scans, stacked like the front ones (``rear_scan_*`` keys)."""
+    return {
+        "rear_scan_t_s": np.array(stamps_s),
+        "rear_scan_ranges_m": (
+            np.array(ranges_m, dtype=np.float32)
+            if ranges_m
+            else np.zeros((0, beams), dtype=np.float32)
+        ),
+        "rear_scan_pose_odom": np.array(poses).reshape(-1, 3),
+    }
+
+
 def _meta(sc: Scenario, params: ControllerParams, seed: int, sim: Simulator) -> dict[str, Any]:
     sp = sc.sensors
-    T_base_laser = sim.data.xpos[sim.sim.body["laser"]]
+    laser_base = _laser_pose_base(sim, sim.sim.body["laser"])  # fixed on the chassis
 
     def region(r: Region | None) -> dict[str, list[float]] | None:
         return None if r is None else {"x_m": list(r.x_m), "y_m": list(r.y_m)}
@@ -120,9 +147,6 @@ def _meta(sc: Scenario, params: ControllerParams, seed: int, sim: Simulator) -> 
         human["frame"] = sc.human.frame
     else:
         human["waypoints_m"] = [list(p) for p in sc.human.waypoints_m]
-    pose = np.asarray(sc.start_pose_odom)
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    laser_base = np.array([[c, s], [-s, c]]) @ (T_base_laser[:2] - pose[:2])
     return {
         "scenario": sc.name,
         "description": sc.description,
@@ -154,7 +178,7 @@ def _meta(sc: Scenario, params: ControllerParams, seed: int, sim: Simulator) -> 
             "range_min_m": sp.scan_range_min_m,
             "range_max_m": sp.scan_range_max_m,
             "beams": sp.scan_beams,
-            "laser_xy_base_m": [float(laser_base[0]), float(laser_base[1])],
+            "laser_xy_base_m": laser_base[:2],
         },
         "start_pose_odom": list(sc.start_pose_odom),
     }
@@ -180,7 +204,7 @@ def run_scenario(
         progress: called as ``progress(t_s, duration_s)`` about every 0.5 s of simulated time.
         out_dir: when given, the result is saved there, also when the run is interrupted
             (then the exception is re-raised after saving what was recorded).
-        record_scans: keep every LaserScan in the recording.
+        record_scans: keep every LaserScan in the recording (the rear LIDAR's too, when on).
         arm_command: how the simulated UR10 follows the commands: ``velocity`` (the streamed joint
             velocities, as the ROS node sends them by default) or ``position`` (the streamed joint
             targets); see :mod:`loadshare.sim.simulator`.
@@ -217,6 +241,9 @@ def run_scenario(
     controller.tare(sim.tare_wrench_ft, sim.tare_arm_positions_rad)
     n_ticks = max(1, round(sc.duration_s / dt))
     rec = Recorder(n_ticks, len(sc.obstacles))
+    rear_t: list[float] = []
+    rear_ranges: list[NDArray[np.float32]] = []
+    rear_pose: list[FloatArray] = []
     a = rec.a
     t_controller = 0.0
     t_sim = 0.0
@@ -278,6 +305,10 @@ def run_scenario(
                 rec.scan_t.append(inputs.scan.stamp_s)
                 rec.scan_ranges.append(np.asarray(inputs.scan.ranges_m, dtype=np.float32))
                 rec.scan_pose.append(np.asarray(inputs.odometry.pose_odom, dtype=float))
+            if record_scans and inputs.rear_scan is not None:
+                rear_t.append(inputs.rear_scan.stamp_s)
+                rear_ranges.append(np.asarray(inputs.rear_scan.ranges_m, dtype=np.float32))
+                rear_pose.append(np.asarray(inputs.odometry.pose_odom, dtype=float))
             t2 = time.perf_counter_ns()
             report = sim.step()
             t_sim += (time.perf_counter_ns() - t2) * 1e-9
@@ -293,6 +324,12 @@ def run_scenario(
         wall = time.perf_counter() - wall0
         arrays = rec.finish(sc.sensors.scan_beams)
         meta = _meta(sc, params, seed, sim)
+        if sim.rear_lidar is not None:
+            arrays.update(_rear_scan_arrays(rear_t, rear_ranges, rear_pose, sc.sensors.scan_beams))
+            meta["rear_scan"] = {
+                **{k: v for k, v in meta["scan"].items() if k != "laser_xy_base_m"},
+                "laser_pose_base": _laser_pose_base(sim, sim.rear_lidar.body_id),
+            }
         meta["interrupted"] = interrupted
         extra = {
             "seed": seed,

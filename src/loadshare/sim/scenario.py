@@ -20,7 +20,8 @@ A scenario file is a mapping with these keys (``?`` marks optional ones)::
     success?: {region: {x_m: [lo, hi], y_m: [lo, hi]}}   # base centre at the end of the run
     passage?: {x_m: [lo, hi], y_m: [lo, hi]}             # region of the lateral oscillation metric
     faults?: [{sensor, kind, start_s, end_s, magnitude?, delay_s?}]  (see loadshare.sim.sensors)
-    sensors?: {<SensorParams field>: value}              # rates and noise overrides
+    sensors?: {<SensorParams field>: value}              # rates and noise overrides;
+                                                         # rear_lidar: true adds the rear LIDAR
     controller?: {<ControllerParams group>: {...}}       # e.g. {obstacle: {enabled: false}}
 
 A run is a success when no contact happened and, if a success region is given, the base centre lies
@@ -155,6 +156,14 @@ def parse_scenario(data: object, name: str = "scenario", source: str = "") -> Sc
     faults = parse_faults(d.get("faults"), "faults")
     sensors_map = d.get("sensors") or {}
     sensors = from_dict(SensorParams, sensors_map, "sensors")
+    if not sensors.rear_lidar:
+        for i, f in enumerate(faults):
+            if f.sensor == "rear_scan":
+                raise ParameterError(
+                    f"faults[{i}].sensor",
+                    f.sensor,
+                    "needs the rear LIDAR: set sensors.rear_lidar: true",
+                )
     overrides = d.get("controller") or {}
     if not isinstance(overrides, Mapping):
         raise ParameterError(

@@ -8,6 +8,10 @@
   board (group 3) are excluded. REP 117 values: no return within ``range_max_m`` → +Inf; a true
   range below ``range_min_m`` → -Inf; otherwise the true range plus N(0, σ) clipped into [range_min,
   range_max).
+- Rear LIDAR (optional, ``rear_lidar: true`` in the scenario's ``sensors``): a second UST-10LX with
+  the same beam model, rate and noise at the ``rear_laser`` frame (yaw π, facing back). It lies
+  inside the chassis collision box, which its rays do not see (group 3). Its messages go through
+  their own channel ``rear_scan`` (frame ``rear_laser``), so fault windows can target it.
 - Odometry (Ridgeback driver): pose of ``base_link`` in ``odom`` and twist in ``base_link`` at 50
   Hz, taken from the planar joints (no wheel slip, so no drift; optional Gaussian noise).
 - Joint states (UR driver): the six arm joints at 125 Hz (optional Gaussian noise).
@@ -32,12 +36,12 @@ from numpy.typing import NDArray
 
 from loadshare.errors import ParameterError
 from loadshare.io_types import JointStateInput, OdometryInput, ScanInput, WrenchInput
-from loadshare.params import Vec3, require_choice, require_scalar, require_vector
+from loadshare.params import Vec3, require_bool, require_choice, require_scalar, require_vector
 from loadshare.sim.schema import key, non_negative, positive, require_mapping
 
 FloatArray = NDArray[np.float64]
 
-SENSOR_NAMES = ("wrench", "scan", "odometry", "joints")
+SENSOR_NAMES = ("wrench", "scan", "rear_scan", "odometry", "joints")
 FAULT_KINDS = ("dropout", "nan", "spike", "delay")
 LIDAR_GEOMGROUP = np.array([1, 1, 0, 0, 0, 0], dtype=np.uint8)  # obstacles (0) and the human (1)
 
@@ -48,7 +52,7 @@ def _set(obj: object, name: str, value: object) -> None:
 
 @dataclass(frozen=True)
 class SensorParams:
-    """Rates and noise of the simulated sensors (SPEC §4 datasheets)."""
+    """Rates and noise of the simulated sensors (SPEC §4 datasheets), and the optional rear LIDAR."""
 
     ft_rate_hz: float = 100.0  # [Hz] FT 300
     ft_noise_force_n: float = 0.1  # [N] σ per force axis
@@ -66,8 +70,10 @@ class SensorParams:
     joint_rate_hz: float = 125.0  # [Hz] UR CB3 driver
     joint_noise_position_rad: float = 0.0  # [rad] σ
     joint_noise_velocity_radps: float = 0.0  # [rad/s] σ
+    rear_lidar: bool = False  # [-] a second LIDAR at rear_laser (same scan_* model)
 
     def __post_init__(self) -> None:
+        require_bool("rear_lidar", self.rear_lidar)
         for name in (
             "ft_rate_hz",
             "scan_rate_hz",
@@ -124,7 +130,8 @@ class FaultSpec:
     """A fault window on one sensor stream.
 
     Attributes:
-        sensor: ``wrench``, ``scan``, ``odometry`` or ``joints``.
+        sensor: ``wrench``, ``scan``, ``rear_scan`` (needs the rear LIDAR), ``odometry`` or
+            ``joints``.
         kind: ``dropout``, ``nan``, ``spike`` or ``delay``.
         start_s, end_s: the window [s) on the measurement time.
         magnitude: value added to every reading (``spike``).
@@ -227,12 +234,26 @@ def ft_noise_sigma(params: SensorParams) -> FloatArray:
 
 
 class Lidar:
-    """A planar LIDAR by ray casting from the ``laser`` body of a compiled model."""
+    """A planar LIDAR by ray casting from a laser body (``laser``, ``rear_laser``) of a compiled model.
 
-    def __init__(self, model: mujoco.MjModel, laser_body_id: int, params: SensorParams) -> None:
+    Args:
+        model: the compiled model.
+        laser_body_id: the body whose origin and x axis are the scanner's centre and 0 rad beam.
+        params: beam model, range limits and noise (the ``scan_*`` fields).
+        frame: the ``frame`` of the messages it makes.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        laser_body_id: int,
+        params: SensorParams,
+        frame: str = "laser",
+    ) -> None:
         self.model = model
         self.body_id = laser_body_id
         self.params = params
+        self.frame = frame
         n = params.scan_beams
         angles = params.scan_angle_min_rad + params.scan_angle_increment_rad * np.arange(n)
         self._dirs_laser = np.stack([np.cos(angles), np.sin(angles), np.zeros(n)], axis=1)
@@ -278,7 +299,7 @@ class Lidar:
             range_min_m=p.scan_range_min_m,
             range_max_m=p.scan_range_max_m,
             stamp_s=stamp_s,
-            frame="laser",
+            frame=self.frame,
         )
 
 

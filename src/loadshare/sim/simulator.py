@@ -22,6 +22,10 @@ Conventions and choices:
   The joint servos have gravity and Coriolis compensation (see :mod:`loadshare.sim.model`).
 - Physics steps run one by one: after each, robot–obstacle contacts are checked and sensors that are
   due are sampled (each sensor at its own rate on the physics clock).
+- Rear LIDAR (``sensors: {rear_lidar: true}``): cast from the ``rear_laser`` body with the front
+  one's beam model, sampled in the same physics steps as the front one, delivered through the
+  ``rear_scan`` channel in ``ControllerInputs.rear_scan`` only when new. Off (the default) it draws
+  no random numbers and casts no rays, so a scenario without it runs exactly as before.
 - Human: evaluated once per control period (their force bandwidth is far below 100 Hz) and applied
   at ``board_end`` through ``xfrc_applied`` (with the moment carried from ``board_end`` to the
   body's inertial origin, where MuJoCo applies it).
@@ -40,6 +44,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from loadshare.errors import LoadshareError
 from loadshare.io_types import (
     ControllerInputs,
     JointStateInput,
@@ -115,12 +120,22 @@ class Simulator:
         self.data = mujoco.MjData(self.model)
         self.obstacles = ObstacleSet(self.model, scenario.obstacles)
         self.lidar = Lidar(self.model, self.sim.body["laser"], scenario.sensors)
+        self.rear_lidar: Lidar | None = None
+        if scenario.sensors.rear_lidar:
+            rear_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "rear_laser")
+            if rear_id < 0:
+                raise LoadshareError(
+                    "robot description: must have a link named 'rear_laser' "
+                    "(sensors.rear_lidar is true)"
+                )
+            self.rear_lidar = Lidar(self.model, rear_id, scenario.sensors, frame="rear_laser")
         g = float(-self.model.opt.gravity[2])
         self.human: HumanModel = make_human(scenario.human, robot.board_mass_kg * g)
         self.hand = HandState(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(2), 0.0)
         faults = scenario.faults
         self.wrench_channel: SensorChannel[WrenchInput] = SensorChannel("wrench", faults)
         self.scan_channel: SensorChannel[ScanInput] = SensorChannel("scan", faults)
+        self.rear_scan_channel: SensorChannel[ScanInput] = SensorChannel("rear_scan", faults)
         self.odometry_channel: SensorChannel[OdometryInput] = SensorChannel("odometry", faults)
         self.joints_channel: SensorChannel[JointStateInput] = SensorChannel("joints", faults)
         sp = scenario.sensors
@@ -130,6 +145,17 @@ class Simulator:
             "odometry": 1.0 / sp.odom_rate_hz,
             "joints": 1.0 / sp.joint_rate_hz,
         }
+        if self.rear_lidar is not None:
+            self._periods["rear_scan"] = 1.0 / sp.scan_rate_hz
+        channels: list[tuple[str, SensorChannel]] = [
+            ("wrench", self.wrench_channel),
+            ("scan", self.scan_channel),
+            ("odometry", self.odometry_channel),
+            ("joints", self.joints_channel),
+        ]
+        if self.rear_lidar is not None:
+            channels.insert(2, ("rear_scan", self.rear_scan_channel))
+        self._channel_list = tuple(channels)
         self._next_due = dict.fromkeys(self._periods, 0.0)
         self._ft_sigma = ft_noise_sigma(sp)
         self._cmd_base = np.zeros(3)
@@ -206,12 +232,7 @@ class Simulator:
         self._next_sample_step = 1
 
     def _channels(self) -> tuple[tuple[str, SensorChannel], ...]:
-        return (
-            ("wrench", self.wrench_channel),
-            ("scan", self.scan_channel),
-            ("odometry", self.odometry_channel),
-            ("joints", self.joints_channel),
-        )
+        return self._channel_list
 
     # ------------------------------------------------------------------------------------------
     def base_pose_odom(self) -> FloatArray:
@@ -400,9 +421,11 @@ class Simulator:
             return WrenchInput(
                 wrench_ft=-raw + self.rng.normal(0.0, 1.0, 6) * self._ft_sigma, stamp_s=stamp_s
             )
-        if name == "scan":
+        if name in ("scan", "rear_scan"):
+            lidar = self.lidar if name == "scan" else self.rear_lidar
+            assert lidar is not None  # rear_scan is sampled only with the rear LIDAR on
             t0 = time.perf_counter()
-            scan = self.lidar.measure(d, self.rng, stamp_s)
+            scan = lidar.measure(d, self.rng, stamp_s)
             self.lidar_time_s += time.perf_counter() - t0
             return scan
         if name == "odometry":
@@ -432,16 +455,17 @@ class Simulator:
                 # Force sensors and ray casts use the derived quantities of the state before the
                 # last step (MuJoCo computes them before integrating): their stamp is one step
                 # older.
-                t_meas = t - h if name in ("wrench", "scan") else t
+                t_meas = t - h if name in ("wrench", "scan", "rear_scan") else t
                 channel.push(self._sample(name, t_meas), t_meas)
                 self._next_due[name] += self._periods[name]
         self._next_sample_step = min(math.ceil(self._next_due[n] / h - 1e-6) for n in self._periods)
 
     # ------------------------------------------------------------------------------------------
     def inputs(self) -> ControllerInputs:
-        """The controller's inputs now: the latest delivered messages (``scan`` only when new)."""
+        """The controller's inputs now: the latest delivered messages (scans only when new)."""
         t = self.t_s
         new_scan = self.scan_channel.poll(t)
+        new_rear = self.rear_lidar is not None and self.rear_scan_channel.poll(t)
         for ch in (self.wrench_channel, self.odometry_channel, self.joints_channel):
             ch.poll(t)
         assert self.wrench_channel.latest is not None and self.odometry_channel.latest is not None
@@ -452,6 +476,7 @@ class Simulator:
             odometry=self.odometry_channel.latest,
             joints=self.joints_channel.latest,
             scan=self.scan_channel.latest if new_scan else None,
+            rear_scan=self.rear_scan_channel.latest if new_rear else None,
         )
 
     def step(self) -> ContactReport:
