@@ -312,6 +312,7 @@ class LeaderHuman:
         self.spec = spec
         self._support = np.array([0.0, 0.0, spec.weight_share * board_weight_n])
         self._path = np.asarray(spec.waypoints_m, dtype=float)
+        self._waypoints = [(float(x), float(y)) for x, y in self._path]
         self._pos = np.zeros(2)
         self._vel = np.zeros(2)
         self._next = 0
@@ -331,16 +332,20 @@ class LeaderHuman:
         self._hand_z = float(board_end_odom[2])
 
     def _walk(self, distance_m: float) -> None:
+        px, py = float(self._pos[0]), float(self._pos[1])
         while distance_m > 0.0 and self._next < len(self._path):
-            to_go = self._path[self._next] - self._pos
-            d = float(np.linalg.norm(to_go))
+            wx, wy = self._waypoints[self._next]
+            gx, gy = wx - px, wy - py
+            d = math.sqrt(gx * gx + gy * gy)
             if d <= distance_m:
-                self._pos = self._path[self._next].copy()
+                px, py = wx, wy
                 self._next += 1
                 distance_m -= d
             else:
-                self._pos = self._pos + to_go * (distance_m / d)
+                f = distance_m / d
+                px, py = px + gx * f, py + gy * f
                 distance_m = 0.0
+        self._pos = np.array([px, py])
 
     def update(
         self,
@@ -351,35 +356,43 @@ class LeaderHuman:
         board_axis_odom: FloatArray,
         base_yaw_rad: float,
     ) -> HandState:
-        """Hand force from the current stretch, then one step of walking."""
+        """Hand force from the current stretch, then one step of walking (plain floats: per step)."""
         sp = self.spec
-        end_xy = board_end_odom[:2]
-        u = _unit_xy(self._pos - end_xy, _unit_xy(board_axis_odom, np.array([1.0, 0.0])))
-        hand_xy = self._pos - sp.reach_m * u
-        stretch_m = float(np.dot(hand_xy - end_xy, u))
-        f_xy = sp.stiffness_npm * (hand_xy - end_xy) + sp.damping_nspm * (
-            self._vel - board_end_velocity_odom[:2]
+        ex, ey = float(board_end_odom[0]), float(board_end_odom[1])
+        px, py = float(self._pos[0]), float(self._pos[1])
+        ux, uy = px - ex, py - ey
+        n = math.hypot(ux, uy)
+        if n > 1e-9:
+            ux, uy = ux / n, uy / n
+        else:
+            ux, uy = (float(v) for v in _unit_xy(board_axis_odom, np.array([1.0, 0.0])))
+        hx, hy = px - sp.reach_m * ux, py - sp.reach_m * uy
+        stretch_m = (hx - ex) * ux + (hy - ey) * uy
+        fx = sp.stiffness_npm * (hx - ex) + sp.damping_nspm * (
+            float(self._vel[0]) - float(board_end_velocity_odom[0])
         )
-        n = float(np.linalg.norm(f_xy))
-        if n > sp.force_limit_n:
-            f_xy *= sp.force_limit_n / n
-        effort = np.array([f_xy[0], f_xy[1], 0.0])
+        fy = sp.stiffness_npm * (hy - ey) + sp.damping_nspm * (
+            float(self._vel[1]) - float(board_end_velocity_odom[1])
+        )
+        f = math.sqrt(fx * fx + fy * fy)
+        if f > sp.force_limit_n:
+            fx, fy = fx * (sp.force_limit_n / f), fy * (sp.force_limit_n / f)
+        support = self._support
         state = HandState(
-            force_odom=effort + self._support,
+            force_odom=np.array([fx + support[0], fy + support[1], support[2]]),
             torque_odom=np.zeros(3),
-            effort_force_odom=effort,
-            hand_position_odom=np.array([hand_xy[0], hand_xy[1], self._hand_z]),
-            body_position_odom=self._pos.copy(),
-            body_yaw_rad=math.atan2(u[1], u[0]),
+            effort_force_odom=np.array([fx, fy, 0.0]),
+            hand_position_odom=np.array([hx, hy, self._hand_z]),
+            body_position_odom=np.array([px, py]),
+            body_yaw_rad=math.atan2(uy, ux),
         )
         speed = (
             0.0
             if t_s < sp.start_delay_s
             else sp.speed_mps * min(max(1.0 - stretch_m / sp.lag_threshold_m, 0.0), 1.0)
         )
-        before = self._pos.copy()
         self._walk(speed * dt_s)
-        self._vel = (self._pos - before) / dt_s
+        self._vel = np.array([(float(self._pos[0]) - px) / dt_s, (float(self._pos[1]) - py) / dt_s])
         return state
 
 

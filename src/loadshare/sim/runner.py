@@ -88,27 +88,25 @@ class Result:
         return {"recording": rec, "metrics": met}
 
 
-def _twists(sim: Simulator) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Grasp twists (absolute, relative to the base; base axes), board_end position, velocity."""
-    pose = sim.base_pose_odom()
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    Rt = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
-    qd = sim.data.qvel[sim.sim.base_dof]
-    v_base = np.array([qd[0], qd[1], 0.0])
-    w_base = np.array([0.0, 0.0, qd[2]])
+def _twists(sim: Simulator) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Grasp twists (absolute, relative to the base; base axes), grasp position, board_end
+    position and velocity (odom) — in plain floats: this runs every control step."""
+    yaw = float(sim.data.qpos[sim.sim.base_qpos[2]])
+    c, s = math.cos(yaw), math.sin(yaw)
+    bx, by = (float(v) for v in sim.data.qpos[sim.sim.base_qpos[:2]])
+    vbx, vby, wz = (float(v) for v in sim.data.qvel[sim.sim.base_dof])
     p_grasp, _ = sim.body_pose("grasp")
-    tw = sim.body_velocity_odom("grasp")
-    p_base = np.array([pose[0], pose[1], 0.0])
-    v_rel = tw[:3] - v_base - np.cross(w_base, p_grasp - p_base)
-    w_rel = tw[3:] - w_base
+    vx, vy, vz, ax, ay, az = (float(v) for v in sim.body_velocity_odom("grasp"))
+    rx, ry = float(p_grasp[0]) - bx, float(p_grasp[1]) - by
+    # relative velocity: v_grasp − v_base − ω × r, with ω = (0, 0, wz), r = p_grasp − p_base (z = 0)
+    ux, uy, uz = vx - vbx + wz * ry, vy - vby - wz * rx, vz
+    tw_abs = np.array([c * vx + s * vy, -s * vx + c * vy, vz, c * ax + s * ay, -s * ax + c * ay, az])
+    tw_rel = np.array(
+        [c * ux + s * uy, -s * ux + c * uy, uz, c * ax + s * ay, -s * ax + c * ay, az - wz]
+    )
     p_end, _ = sim.body_pose("board_end")
     v_end = sim.body_velocity_odom("board_end")[:3]
-    return (
-        np.concatenate([Rt @ tw[:3], Rt @ tw[3:]]),
-        np.concatenate([Rt @ v_rel, Rt @ w_rel]),
-        p_end,
-        v_end,
-    )
+    return tw_abs, tw_rel, p_grasp, p_end, v_end
 
 
 def _laser_pose_base(sim: Simulator, body_id: int) -> list[float]:
@@ -265,7 +263,7 @@ def run_scenario(
                 cmd.twist_base, cmd.joint_positions_target_rad, cmd.joint_velocities_radps
             )
             q, qd = sim.arm_state()
-            tw_abs, tw_rel, p_end, v_end = _twists(sim)
+            tw_abs, tw_rel, p_grasp, p_end, v_end = _twists(sim)
             cb, cbo = sim.clearances_m()
             hand = sim.hand
             a["t_s"][k] = inputs.t_s
@@ -276,7 +274,7 @@ def run_scenario(
             a["joint_velocities_radps"][k] = qd
             a["joint_targets_rad"][k] = cmd.joint_positions_target_rad
             a["joint_velocity_cmd_radps"][k] = cmd.joint_velocities_radps
-            a["grasp_position_odom"][k] = sim.body_pose("grasp")[0]
+            a["grasp_position_odom"][k] = p_grasp
             a["grasp_twist_base"][k] = tw_abs
             a["grasp_twist_rel_base"][k] = tw_rel
             a["board_end_position_odom"][k] = p_end

@@ -303,18 +303,21 @@ class Simulator:
 
     def _apply_human(self) -> None:
         s, d = self.sim, self.data
-        p_end, R_end = self.body_pose("board_end")
+        i = s.body["board_end"]
+        p_end = d.xpos[i]
+        R_end = d.xmat[i].reshape(3, 3)
         v_end = self.body_velocity_odom("board_end")[:3]
         yaw = float(d.qpos[s.base_qpos[2]])
         self.hand = self.human.update(self.t_s, self.control_dt_s, p_end, v_end, R_end[:, 0], yaw)
         # xfrc_applied acts at the body's inertial frame origin (xipos), which MuJoCo places away
         # from the origin of a massless link: carry the force's moment to that point.
-        i = s.body["board_end"]
-        d.xfrc_applied[i, :3] = self.hand.force_odom
-        r, f = p_end - d.xipos[i], self.hand.force_odom
-        moment = (r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0])
-        d.xfrc_applied[i, 3:] = self.hand.torque_odom
-        d.xfrc_applied[i, 3:] += moment
+        fx, fy, fz = (float(v) for v in self.hand.force_odom)
+        rx, ry, rz = (float(a - b) for a, b in zip(p_end, d.xipos[i], strict=True))
+        tx, ty, tz = (float(v) for v in self.hand.torque_odom)
+        d.xfrc_applied[i] = (
+            fx, fy, fz,
+            tx + (ry * fz - rz * fy), ty + (rz * fx - rx * fz), tz + (rx * fy - ry * fx),
+        )
         b = self.hand.body_position_odom
         d.mocap_pos[s.mocap_human] = (b[0], b[1], 0.0)
         half = 0.5 * self.hand.body_yaw_rad
