@@ -4,8 +4,11 @@ One :class:`Costmap` is what the thesis' ``move_base`` local costmap was (SPEC �
 window, an obstacle layer (LaserScan marking and clearing) and an inflation layer, combined into a
 master grid of internal costs 0–255 and published as 0–100. Each behaviour below is replicated from
 the ROS 1 noetic sources (ros-planning/navigation ``costmap_2d``, ros-perception ``laser_geometry``,
-``tf2_sensor_msgs``), vectorised with numpy except the inflation queue (numba); brackets name the C++
-function.
+``tf2_sensor_msgs``); brackets name the C++ function. The per-scan steps (projection, clearing,
+marking, footprint clearing, window shift, update bounds) and the inflation queue run compiled
+(numba, ``error_model="numpy"`` for IEEE division by zero), point by point with the same float32
+and float64 operations in the same order as the formulas below; numba does not contract them to
+FMA. tests/test_costmap_kernels.py checks them bit for bit against a numpy implementation.
 
 Grid convention: ``costs[j, i]``, ``i`` along odom x, ``j`` along odom y (costmap_2d's index
 ``j·size_x + i``). Cell (i, j) covers ``[origin + i·res, origin + (i + 1)·res)`` in x, likewise y.
@@ -36,8 +39,8 @@ Grid convention: ``costs[j, i]``, ``i`` along odom x, ``j`` along odom y (costma
   each end is clipped to the map in the order x-min, y-min, x-max (to ``end − 0.001``), y-max, then
   costmap_2d's Bresenham runs from the origin cell to the end cell inclusive, limited to
   ``ceil(raytrace_range/res)`` cells [Costmap2D::raytraceLine, bresenham2D, cellDistance]. The
-  clearing runs compiled (:func:`_clear_rays`, once per distinct end cell) with the same closed
-  form as :func:`ray_offsets`, which traces many rays at once in numpy for the footprint outline.
+  clearing (:func:`loadshare.costmap_kernels.clear_rays`) runs costmap_2d's loop once per distinct end cell; it visits the
+  cells of the closed form of :func:`ray_offsets`, which traces many rays at once in numpy.
 * Marking: a point marks LETHAL (254) iff its squared distance to the sensor origin is
   ``< obstacle_range²`` and it lies on the map.
 * Footprint [Costmap2DROS, footprint.cpp]: written to the parameter server with ``ostream``'s 6
@@ -57,7 +60,7 @@ Grid convention: ``costs[j, i]``, ``i`` along odom x, ``j`` along odom y (costma
   it the master keeps its shifted previous values. With the thesis' 2 m radius the box is always
   the whole window.
 * Inflation [InflationLayer::updateCosts, enqueue, computeCost]: costmap_2d's queue itself, run
-  entry for entry by :func:`_inflation_queue` (compiled with numba), so the result equals
+  entry for entry by :func:`loadshare.costmap_kernels.inflation_queue` (compiled with numba), so the result equals
   costmap_2d's on every update, ties included. Seeds are the master's LETHAL cells in the box grown
   by ``ceil(inflation_radius/res)`` cells, queued row-major in bin 0; bins (FIFO lists keyed by the
   distance to the entry's obstacle, here its exact integer square) are run in increasing order; a
@@ -85,10 +88,17 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from loadshare.costmap_kernels import (
+    finish_update,
+    inflation_queue,
+    mark_points,
+    project_points,
+    raytrace_points,
+    shift_window,
+)
 from loadshare.errors import InputError, ParameterError
 from loadshare.io_types import ScanInput
 from loadshare.params import CostmapParams
@@ -101,8 +111,6 @@ NO_INFORMATION = 255
 _FLT_MAX = float(np.finfo(np.float32).max)
 _UINT_MAX = 4294967295
 _INF_IS_VALID_EPSILON = np.float32(0.0001)  # [m] laserScanValidInfCallback's epsilon (a float)
-
-IntArray = NDArray[np.int64]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -264,130 +272,6 @@ def line_cells_flat(x0: ArrayLike, y0: ArrayLike, x1: ArrayLike, y1: ArrayLike, 
     return flat[np.arange(offsets.shape[1])[None, :] < counts[:, None]]
 
 
-@numba.njit(cache=True, nogil=True)
-def _clear_rays(layer: NDArray[np.uint8], start: int, ends: NDArray[np.int64], size_x: int,
-                max_length: int, seen: NDArray[np.bool_]) -> None:  # pragma: no cover (compiled)
-    """Set FREE every cell ``raytraceLine`` visits from flat cell ``start`` to each of ``ends``.
-
-    The same closed form as :func:`ray_offsets` (Bresenham with the error term starting at da/2),
-    one ray per distinct end cell (rays to the same cell are the same ray).
-
-    Args:
-        layer: (size_y, size_x) C-contiguous obstacle layer, updated in place.
-        start: flat index of the ray origin's cell.
-        ends: flat indices of the end cells (duplicates allowed).
-        size_x: [cells] row length.
-        max_length: [cells] costmap_2d's ``max_length``.
-        seen: (size_x·size_y,) scratch, all False on entry and on return.
-    """
-    flat = layer.ravel()
-    x0, y0 = start % size_x, start // size_x
-    for e in range(ends.size):
-        end_cell = ends[e]
-        if seen[end_cell]:
-            continue
-        seen[end_cell] = True
-        dx, dy = end_cell % size_x - x0, end_cell // size_x - y0
-        adx, ady = abs(dx), abs(dy)
-        dist = math.hypot(dx, dy)
-        scale = 1.0 if dist == 0.0 else min(1.0, max_length / dist)
-        step_x = 1 if dx > 0 else -1
-        step_y = size_x if dy > 0 else -size_x
-        if adx >= ady:
-            da, db, step_a, step_b = adx, ady, step_x, step_y
-        else:
-            da, db, step_a, step_b = ady, adx, step_y, step_x
-        n = min(int(scale * da), da)
-        half, denom = da // 2, max(da, 1)
-        for k in range(n + 1):
-            flat[start + k * step_a + ((half + k * db) // denom) * step_b] = 0
-    for e in range(ends.size):
-        seen[ends[e]] = False
-
-
-# --------------------------------------------------------------------------------------------------
-# inflation queue (InflationLayer::updateCosts)
-# --------------------------------------------------------------------------------------------------
-@numba.njit(cache=True, nogil=True)
-def _inflation_queue(master: NDArray[np.uint8], i0: int, j0: int, i1: int, j1: int,
-                     cost_by_sq: NDArray[np.uint8]) -> None:  # pragma: no cover (compiled)
-    """costmap_2d's inflation queue, entry for entry, writing ``max(old, cost)`` into ``master``.
-
-    Seeds are the LETHAL cells of ``master[j0:j1, i0:i1]`` in row-major order, all in bin 0. Bins
-    are keyed by the squared distance [cells²] to an entry's obstacle (costmap_2d's double key
-    ``hypot(Δi, Δj)`` orders them the same way); each bin is a FIFO list, processed in key order.
-    A popped entry whose cell is already seen is skipped; otherwise the cell is marked seen,
-    inflated with the cost of its entry's distance and its 4 neighbours (−x, −y, +x, +y) are
-    queued with the same obstacle unless seen, beyond the last bin or below the current bin (a
-    key below the map's iterator is never visited). Bins from the first zero cost on are not run:
-    their entries could only write ``max(old, 0)``.
-
-    Args:
-        master: (size_y, size_x) C-contiguous master grid, updated in place.
-        i0, j0, i1, j1: seed box [cells], half-open.
-        cost_by_sq: cost by squared distance for every bin that is run (len = last key + 1).
-    """
-    sy, sx = master.shape
-    n = sx * sy
-    flat = master.ravel()
-    n_bins = cost_by_sq.size
-    seen = np.zeros(n, dtype=np.bool_)
-    cap = 5 * n  # seeds, plus at most 4 entries queued by each cell processed
-    entry_cell = np.empty(cap, dtype=np.int32)
-    entry_src = np.empty(cap, dtype=np.int32)
-    entry_next = np.empty(cap, dtype=np.int32)
-    head = np.full(n_bins, -1, dtype=np.int32)
-    tail = np.full(n_bins, -1, dtype=np.int32)
-    count = 0
-    for j in range(j0, j1):
-        for i in range(i0, i1):
-            k = j * sx + i
-            if flat[k] == 254:
-                entry_cell[count], entry_src[count], entry_next[count] = k, k, -1
-                if tail[0] < 0:
-                    head[0] = count
-                else:
-                    entry_next[tail[0]] = count
-                tail[0] = count
-                count += 1
-    for current in range(n_bins):
-        e = head[current]
-        while e >= 0:
-            k, s = entry_cell[e], entry_src[e]
-            if not seen[k]:
-                seen[k] = True
-                mx, my, ox, oy = k % sx, k // sx, s % sx, s // sx
-                cost = cost_by_sq[(mx - ox) * (mx - ox) + (my - oy) * (my - oy)]
-                if cost > flat[k]:
-                    flat[k] = cost
-                for q in range(4):
-                    nx, ny = mx, my
-                    if q == 0:
-                        nx -= 1
-                    elif q == 1:
-                        ny -= 1
-                    elif q == 2:
-                        nx += 1
-                    else:
-                        ny += 1
-                    if nx < 0 or ny < 0 or nx >= sx or ny >= sy:
-                        continue
-                    nk = ny * sx + nx
-                    if seen[nk]:
-                        continue
-                    d = (nx - ox) * (nx - ox) + (ny - oy) * (ny - oy)
-                    if d >= n_bins or d < current:
-                        continue
-                    entry_cell[count], entry_src[count], entry_next[count] = nk, s, -1
-                    if tail[d] < 0:
-                        head[d] = count
-                    else:
-                        entry_next[tail[d]] = count
-                    tail[d] = count
-                    count += 1
-            e = entry_next[e]  # read after queueing: an entry of the current bin is appended
-
-
 # --------------------------------------------------------------------------------------------------
 # observations
 # --------------------------------------------------------------------------------------------------
@@ -426,32 +310,18 @@ class Observation:
 
 def _pose(value: ArrayLike, name: str) -> tuple[float, float, float]:
     p = np.asarray(value, dtype=np.float64).ravel()
-    if p.shape != (3,) or not np.all(np.isfinite(p)):
-        raise InputError(f"{name} = {p.tolist()}: must be 3 finite numbers (x, y [m], yaw [rad])")
-    return float(p[0]), float(p[1]), float(p[2])
+    if p.shape == (3,):
+        x, y, yaw = float(p[0]), float(p[1]), float(p[2])
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw):
+            return x, y, yaw
+    raise InputError(f"{name} = {p.tolist()}: must be 3 finite numbers (x, y [m], yaw [rad])")
 
 
-def _clip_to_map(wx: NDArray[np.float64], wy: NDArray[np.float64], ox: float, oy: float,
-                 bounds: tuple[float, float, float, float]) -> tuple[NDArray[np.float64], ...]:
-    """raytraceFreespace's clipping of ray ends, in its order (x-min, y-min, x-max, y-max)."""
-    x_lo, y_lo, x_hi, y_hi = bounds
-    a, b = wx - ox, wy - oy
-    with np.errstate(divide="ignore", invalid="ignore"):
-        m = wx < x_lo
-        wx, wy = np.where(m, x_lo, wx), np.where(m, oy + b * ((x_lo - ox) / a), wy)
-        m = wy < y_lo
-        wx, wy = np.where(m, ox + a * ((y_lo - oy) / b), wx), np.where(m, y_lo, wy)
-        m = wx > x_hi
-        wx, wy = np.where(m, x_hi - 0.001, wx), np.where(m, oy + b * ((x_hi - ox) / a), wy)
-        m = wy > y_hi
-        wx, wy = np.where(m, ox + a * ((y_hi - oy) / b), wx), np.where(m, y_hi - 0.001, wy)
-    return wx, wy
-
-
-def _touch(bounds: list[float], xs: NDArray[np.float64], ys: NDArray[np.float64]) -> None:
-    if xs.size:
-        bounds[0], bounds[1] = min(bounds[0], float(xs.min())), min(bounds[1], float(ys.min()))
-        bounds[2], bounds[3] = max(bounds[2], float(xs.max())), max(bounds[3], float(ys.max()))
+def _kernel_points(points: NDArray[np.floating]) -> NDArray[np.floating]:
+    """Points as the kernels take them: float32 as they are, anything else in double (exact)."""
+    if points.dtype == np.float32 and points.flags.c_contiguous:
+        return points
+    return np.ascontiguousarray(points, dtype=np.float64)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -475,7 +345,7 @@ class Costmap:
         if self._size_x < 1 or self._size_y < 1:
             raise ParameterError("width_m", (params.width_m, params.height_m),
                                  f"must hold at least one {params.resolution_m} m cell")
-        self._origin = np.zeros(2)
+        self._origin_xy = (0.0, 0.0)  # [m] odom corner of cell (0, 0)
         self._layer = np.zeros((self._size_y, self._size_x), dtype=np.uint8)  # obstacle layer
         self._master = np.zeros((self._size_y, self._size_x), dtype=np.uint8)
         self._published: NDArray[np.int8] | None = None
@@ -491,10 +361,11 @@ class Costmap:
         n_bins = int(zero[0]) if zero.size else self._cost_by_sq_distance.size
         self._queue_costs = np.ascontiguousarray(self._cost_by_sq_distance[:n_bins])
         self._need_reinflation = True
-        self._last_bounds = (-_FLT_MAX, -_FLT_MAX, _FLT_MAX, _FLT_MAX)
+        self._last_bounds = np.array([-_FLT_MAX, -_FLT_MAX, _FLT_MAX, _FLT_MAX])  # [m] last bounds
+        self._half_size_m = (self.size_m[0] / 2, self.size_m[1] / 2)
+        self._sq_obstacle_range = params.obstacle_range_m * params.obstacle_range_m
         self._cos_sin_cache: dict[tuple[int, float, float], NDArray[np.float64]] = {}
-        self._ray_seen = np.zeros(self._size_x * self._size_y, dtype=np.bool_)  # _clear_rays scratch
-        self._footprint_cache: dict[tuple[tuple[int, ...], tuple[int, ...]], IntArray] = {}
+        self._ray_seen = np.zeros(self._size_x * self._size_y, dtype=np.bool_)  # clear_rays scratch
 
     # ---------------------------------------------------------------------------------- views
     @property
@@ -522,12 +393,12 @@ class Costmap:
     @property
     def origin_m(self) -> NDArray[np.float64]:
         """(2,) [m] odom coordinates of the corner of cell (0, 0)."""
-        return self._origin.copy()
+        return np.array(self._origin_xy)
 
     @property
     def published_origin_m(self) -> NDArray[np.float64]:
         """(2,) [m] the OccupancyGrid origin as published: ``mapToWorld(0, 0) − res/2``."""
-        return self._origin + 0.5 * self._res - self._res / 2
+        return np.array(self._origin_xy) + 0.5 * self._res - self._res / 2
 
     @property
     def resolution_m(self) -> float:
@@ -562,15 +433,16 @@ class Costmap:
     def world_to_cell(self, xy: ArrayLike) -> tuple[int, int] | None:
         """Cell (i, j) holding odom point ``xy`` [m], None off the map [Costmap2D::worldToMap]."""
         wx, wy = (float(v) for v in np.asarray(xy, dtype=np.float64).ravel()[:2])
-        if not (wx >= self._origin[0] and wy >= self._origin[1]):
+        ox, oy = self._origin_xy
+        if not (wx >= ox and wy >= oy):
             return None
-        i, j = int((wx - self._origin[0]) / self._res), int((wy - self._origin[1]) / self._res)
+        i, j = int((wx - ox) / self._res), int((wy - oy) / self._res)
         return (i, j) if i < self._size_x and j < self._size_y else None
 
     def cell_center(self, i: int, j: int) -> tuple[float, float]:
         """Odom coordinates [m] of the centre of cell (i, j) [Costmap2D::mapToWorld]."""
-        return (float(self._origin[0] + (i + 0.5) * self._res),
-                float(self._origin[1] + (j + 0.5) * self._res))
+        ox, oy = self._origin_xy
+        return float(ox + (i + 0.5) * self._res), float(oy + (j + 0.5) * self._res)
 
     # ---------------------------------------------------------------------------------- updates
     def update_from_scan(self, scan: ScanInput, pose_laser_odom: ArrayLike,
@@ -622,23 +494,15 @@ class Costmap:
         lx, ly, lyaw = _pose(pose_laser_odom, "pose_laser_odom")
         ranges = np.asarray(scan.ranges_m, dtype=np.float64).ravel().astype(np.float32)
         r_min, r_max = np.float32(scan.range_min_m), np.float32(scan.range_max_m)
-        if self._params.inf_is_valid:
-            replacement = np.float32(r_max - _INF_IS_VALID_EPSILON)
-            ranges = np.where(np.isposinf(ranges), replacement, ranges)
         cos_sin = self._cos_sin(ranges.size, float(np.float32(scan.angle_min_rad)),
                                 float(np.float32(scan.angle_increment_rad)))
-        with np.errstate(invalid="ignore"):
-            keep = (ranges < r_max) & (ranges >= r_min)
-        r = ranges[keep].astype(np.float64)
-        x_l = (r * cos_sin[keep, 0]).astype(np.float32)
-        y_l = (r * cos_sin[keep, 1]).astype(np.float32)
         # Eigen::Quaternionf::toRotationMatrix of (0, 0, sin(yaw/2), cos(yaw/2)), in float32
         qz, qw = np.float32(math.sin(lyaw / 2.0)), np.float32(math.cos(lyaw / 2.0))
         tz = np.float32(2.0) * qz
-        twz, r00 = tz * qw, np.float32(1.0) - tz * qz
-        x_o = np.float32(lx) + (r00 * x_l + (-twz) * y_l)
-        y_o = np.float32(ly) + (twz * x_l + r00 * y_l)
-        return Observation(np.stack([x_o, y_o], axis=1).astype(np.float32), np.array([lx, ly]))
+        points = project_points(ranges, cos_sin, r_min, r_max, self._params.inf_is_valid,
+                                 np.float32(r_max - _INF_IS_VALID_EPSILON), np.float32(lx),
+                                 np.float32(ly), np.float32(1.0) - tz * qz, tz * qw)
+        return Observation(points, np.array([lx, ly]))
 
     def _cos_sin(self, n: int, angle_min: float, increment: float) -> NDArray[np.float64]:
         key = (n, angle_min, increment)
@@ -661,160 +525,43 @@ class Costmap:
                 the marking ones mark.
         """
         rx, ry, ryaw = _pose(pose_base_odom, "pose_base_odom")
-        size_mx, size_my = self.size_m
-        self._update_origin(rx - size_mx / 2, ry - size_my / 2)
-        bounds = [1e30, 1e30, -1e30, -1e30]
+        self._update_origin(rx - self._half_size_m[0], ry - self._half_size_m[1])
+        (ox, oy), res, params = self._origin_xy, self._res, self._params
+        bounds = np.array([1e30, 1e30, -1e30, -1e30])
         for obs in observations:
             if obs.clearing:
-                self._raytrace_freespace(obs, bounds)
+                raytrace_points(self._layer, _kernel_points(obs.points_odom),
+                                 float(obs.origin_odom[0]), float(obs.origin_odom[1]), ox, oy,
+                                 res, params.raytrace_range_m, self._cell_raytrace_range,
+                                 self._ray_seen, bounds)
         for obs in observations:
             if obs.marking:
-                self._mark(obs, bounds)
-        footprint = None
-        if self._params.footprint_clearing_enabled:
-            c, s = math.cos(ryaw), math.sin(ryaw)
-            fx, fy = self._footprint[:, 0], self._footprint[:, 1]
-            footprint = np.stack([rx + (fx * c - fy * s), ry + (fx * s + fy * c)], axis=1)
-            _touch(bounds, footprint[:, 0], footprint[:, 1])
-        bounds = self._inflation_bounds(bounds)
-        x0, y0 = self._world_to_map_enforce_bounds(bounds[0], bounds[1])
-        xn, yn = self._world_to_map_enforce_bounds(bounds[2], bounds[3])
-        x0, y0 = max(0, x0), max(0, y0)
-        xn, yn = min(self._size_x, xn + 1), min(self._size_y, yn + 1)
+                mark_points(self._layer, _kernel_points(obs.points_odom),
+                             float(obs.origin_odom[0]), float(obs.origin_odom[1]), ox, oy, res,
+                             self._sq_obstacle_range, bounds)
+        reinflate, self._need_reinflation = self._need_reinflation, False
+        x0, y0, xn, yn = finish_update(
+            self._master, self._layer, self._footprint, rx, ry, math.cos(ryaw), math.sin(ryaw),
+            params.footprint_clearing_enabled, bounds, self._last_bounds, reinflate,
+            params.inflation_radius_m, ox, oy, res)
         self._published = None
-        if xn < x0 or yn < y0:
-            return
-        self._master[y0:yn, x0:xn] = FREE_SPACE
-        if footprint is not None:
-            self._clear_footprint(footprint)
-        box = self._master[y0:yn, x0:xn]
-        np.maximum(box, self._layer[y0:yn, x0:xn], out=box)
-        self._inflate(x0, y0, xn, yn)
+        if xn >= x0 and yn >= y0:
+            self._inflate(x0, y0, xn, yn)
 
     # ------------------------------------------------------------------------------ layer steps
     def _cell_distance(self, world_dist: float) -> int:
         return int(max(0.0, math.ceil(world_dist / self._res)))
 
     def _update_origin(self, new_ox: float, new_oy: float) -> None:
-        cell_ox = int((new_ox - self._origin[0]) / self._res)
-        cell_oy = int((new_oy - self._origin[1]) / self._res)
+        ox, oy = self._origin_xy
+        cell_ox = int((new_ox - ox) / self._res)
+        cell_oy = int((new_oy - oy) / self._res)
         if cell_ox == 0 and cell_oy == 0:
             return
-        self._origin = np.array([self._origin[0] + cell_ox * self._res,
-                                 self._origin[1] + cell_oy * self._res])
+        self._origin_xy = (ox + cell_ox * self._res, oy + cell_oy * self._res)
         sx, sy = self._size_x, self._size_y
-        lx, ly = min(max(cell_ox, 0), sx), min(max(cell_oy, 0), sy)
-        ux, uy = min(max(cell_ox + sx, 0), sx), min(max(cell_oy + sy, 0), sy)
-        for grid in (self._layer, self._master):
-            overlap = grid[ly:uy, lx:ux].copy()
-            grid[...] = FREE_SPACE
-            grid[ly - cell_oy:uy - cell_oy, lx - cell_ox:ux - cell_ox] = overlap
-
-    def _world_to_map(self, wx: NDArray[np.float64], wy: NDArray[np.float64]
-                      ) -> tuple[NDArray[np.bool_], IntArray, IntArray]:
-        ox, oy = self._origin
-        ok = (wx >= ox) & (wy >= oy)
-        mx = np.where(ok, (wx - ox) / self._res, 0.0).astype(np.int64)
-        my = np.where(ok, (wy - oy) / self._res, 0.0).astype(np.int64)
-        ok &= (mx < self._size_x) & (my < self._size_y)
-        return ok, mx, my
-
-    def _world_to_map_enforce_bounds(self, wx: float, wy: float) -> tuple[int, int]:
-        cells = []
-        axes = ((wx, self._origin[0], self._size_x), (wy, self._origin[1], self._size_y))
-        for w, origin, size in axes:
-            if w < origin:
-                cells.append(0)
-            elif w >= self._res * size + origin:
-                cells.append(size - 1)
-            else:
-                cells.append(int((w - origin) / self._res))
-        return cells[0], cells[1]
-
-    def _raytrace_freespace(self, obs: Observation, bounds: list[float]) -> None:
-        ox, oy = float(obs.origin_odom[0]), float(obs.origin_odom[1])
-        start = self.world_to_cell((ox, oy))
-        if start is None:
-            return
-        _touch(bounds, np.array([ox]), np.array([oy]))
-        if obs.points_odom.shape[0] == 0:
-            return
-        wx = obs.points_odom[:, 0].astype(np.float64)
-        wy = obs.points_odom[:, 1].astype(np.float64)
-        x_lo, y_lo = float(self._origin[0]), float(self._origin[1])
-        x_hi, y_hi = x_lo + self._size_x * self._res, y_lo + self._size_y * self._res
-        out = (wx < x_lo) | (wy < y_lo) | (wx > x_hi) | (wy > y_hi)
-        if out.any():
-            wx[out], wy[out] = _clip_to_map(wx[out], wy[out], ox, oy, (x_lo, y_lo, x_hi, y_hi))
-        ok, x1, y1 = self._world_to_map(wx, wy)
-        if not ok.any():
-            return
-        wx, wy = wx[ok], wy[ok]
-        _clear_rays(self._layer, start[1] * self._size_x + start[0],
-                    y1[ok] * self._size_x + x1[ok], self._size_x, self._cell_raytrace_range,
-                    self._ray_seen)
-        dx, dy = wx - ox, wy - oy
-        with np.errstate(divide="ignore", invalid="ignore"):
-            scale = np.minimum(1.0, self._params.raytrace_range_m / np.hypot(dx, dy))
-        scale[np.isnan(scale)] = 1.0  # std::min(1.0, NaN) is 1.0
-        _touch(bounds, ox + dx * scale, oy + dy * scale)
-
-    def _mark(self, obs: Observation, bounds: list[float]) -> None:
-        if obs.points_odom.shape[0] == 0:
-            return
-        px = obs.points_odom[:, 0].astype(np.float64)
-        py = obs.points_odom[:, 1].astype(np.float64)
-        ox, oy = float(obs.origin_odom[0]), float(obs.origin_odom[1])
-        sq_range = self._params.obstacle_range_m * self._params.obstacle_range_m
-        ok, mx, my = self._world_to_map(px, py)
-        ok &= (px - ox) * (px - ox) + (py - oy) * (py - oy) < sq_range
-        if ok.any():
-            self._layer.reshape(-1)[my[ok] * self._size_x + mx[ok]] = LETHAL_OBSTACLE
-            _touch(bounds, px[ok], py[ok])
-
-    def _clear_footprint(self, footprint: NDArray[np.float64]) -> None:
-        ok, mx, my = self._world_to_map(footprint[:, 0], footprint[:, 1])
-        if not ok.all() or len(footprint) < 3:
-            return
-        base = int(my[0]) * self._size_x + int(mx[0])
-        key = (tuple((mx - mx[0]).tolist()), tuple((my - my[0]).tolist()))
-        rel = self._footprint_cache.get(key)
-        if rel is None:  # the raster depends only on the vertex cells relative to each other
-            rel = self._rasterise_footprint(mx, my) - base
-            if len(self._footprint_cache) >= 256:
-                self._footprint_cache.clear()
-            self._footprint_cache[key] = rel
-        self._layer.reshape(-1)[base + rel] = FREE_SPACE
-
-    def _rasterise_footprint(self, mx: IntArray, my: IntArray) -> IntArray:
-        """Flat cells ``convexFillCells`` sets for the polygon with vertex cells (mx, my).
-
-        convexFillCells sorts the outline cells by x, then for each column fills from the lowest to
-        the highest outline cell of that column. (Its walk pairs cells without checking their
-        column, which would misbehave for a column holding one outline cell, but a closed outline
-        crosses every column twice and holds each extreme vertex twice.)
-        """
-        nxt = np.roll(np.arange(len(mx)), -1)
-        outline = line_cells_flat(mx, my, mx[nxt], my[nxt], self._size_x).astype(np.int64)
-        xs, ys = outline % self._size_x, outline // self._size_x
-        x_min = int(xs.min())
-        n_cols = int(xs.max()) - x_min + 1
-        lo = np.full(n_cols, self._size_y, dtype=np.int64)
-        hi = np.full(n_cols, -1, dtype=np.int64)
-        np.minimum.at(lo, xs - x_min, ys)
-        np.maximum.at(hi, xs - x_min, ys)
-        rows = np.arange(int(lo.min()), int(hi.max()) + 1)[:, None]
-        jj, cc = np.nonzero((rows >= lo[None, :]) & (rows <= hi[None, :]))
-        return (jj + int(lo.min())) * self._size_x + cc + x_min
-
-    def _inflation_bounds(self, bounds: list[float]) -> list[float]:
-        last, self._last_bounds = self._last_bounds, (bounds[0], bounds[1], bounds[2], bounds[3])
-        if self._need_reinflation:
-            self._need_reinflation = False
-            return [-_FLT_MAX, -_FLT_MAX, _FLT_MAX, _FLT_MAX]
-        r = self._params.inflation_radius_m
-        return [min(last[0], bounds[0]) - r, min(last[1], bounds[1]) - r,
-                max(last[2], bounds[2]) + r, max(last[3], bounds[3]) + r]
+        shift_window(self._layer, self._master, min(max(cell_ox, -sx), sx),
+                      min(max(cell_oy, -sy), sy))
 
     def _make_cost_by_sq_distance(self) -> NDArray[np.uint8]:
         """Cost by squared distance [cells²] to the obstacle; 0 beyond the inflation radius."""
@@ -834,4 +581,4 @@ class Costmap:
             return
         i0, j0 = max(0, x0 - r), max(0, y0 - r)
         i1, j1 = min(self._size_x, xn + r), min(self._size_y, yn + r)
-        _inflation_queue(self._master, i0, j0, i1, j1, self._queue_costs)
+        inflation_queue(self._master, i0, j0, i1, j1, self._queue_costs)

@@ -3,11 +3,16 @@
 - F/T sensor (Robotiq FT 300): the wrench the tool side exerts on the sensor, in ``ft_sensor`` axes,
   at 100 Hz with Gaussian noise (σ 0.1 N; 0.05, 0.05, 0.03 N·m). MuJoCo's force/torque sensors
   report the force the parent exerts on the child subtree, so the simulator negates them.
-- LIDAR (Hokuyo UST-10LX): 1081 beams over 270° at 40 Hz by ``mujoco.mj_multiRay`` from the
-  ``laser`` frame. Only geom groups 0 (obstacles) and 1 (the human) are seen: the robot and the
-  board (group 3) are excluded. REP 117 values: no return within ``range_max_m`` → +Inf; a true
-  range below ``range_min_m`` → -Inf; otherwise the true range plus N(0, σ) clipped into [range_min,
-  range_max).
+- LIDAR (Hokuyo UST-10LX): 1081 beams over 270° at 40 Hz from the ``laser`` frame. Only geom
+  groups 0 (obstacles) and 1 (the human) are seen: the robot and the board (group 3) are excluded.
+  The rays are cast in the scan plane against the horizontal cross-sections of the visible geoms
+  (rectangles of the boxes and walls, circles of the cylinders and of the human's leg capsules) by
+  :mod:`loadshare.sim.planar_raycast`, compiled, with MuJoCo's own ray-geom arithmetic and culled
+  by angle: the ranges are those of ``mujoco.mj_multiRay`` (to the bit in the built-in worlds),
+  about 13 times faster. A scan that sees anything else (a tilted geom, another geom type, a box
+  top at the scan height) is cast by ``mj_multiRay`` itself. REP 117 values: no return within
+  ``range_max_m`` → +Inf; a true range below ``range_min_m`` → -Inf; otherwise the true range plus
+  N(0, σ) clipped into [range_min, range_max).
 - Rear LIDAR (optional, ``rear_lidar: true`` in the scenario's ``sensors``): a second UST-10LX with
   the same beam model, rate and noise at the ``rear_laser`` frame (yaw π, facing back). It lies
   inside the chassis collision box, which its rays do not see (group 3). Its messages go through
@@ -37,6 +42,12 @@ from numpy.typing import NDArray
 from loadshare.errors import ParameterError
 from loadshare.io_types import JointStateInput, OdometryInput, ScanInput, WrenchInput
 from loadshare.params import Vec3, require_bool, require_choice, require_scalar, require_vector
+from loadshare.sim.planar_raycast import (
+    SECTION_FIELDS,
+    cast_lidar_planar,
+    fan_directions,
+    ray_visible_geoms,
+)
 from loadshare.sim.schema import key, non_negative, positive, require_mapping
 
 FloatArray = NDArray[np.float64]
@@ -236,11 +247,21 @@ def ft_noise_sigma(params: SensorParams) -> FloatArray:
 class Lidar:
     """A planar LIDAR by ray casting from a laser body (``laser``, ``rear_laser``) of a compiled model.
 
+    Each scan is cast in the plane by :mod:`loadshare.sim.planar_raycast` when every geom it can see
+    is an upright box, cylinder or capsule (the obstacles, walls and the human's legs always are),
+    with MuJoCo's arithmetic, so the ranges are ``mujoco.mj_multiRay``'s; otherwise (a tilted laser,
+    a tilted geom, another geom type, or a box or cylinder whose top or bottom is within 1 nm of
+    the scan height) by ``mj_multiRay`` itself. ``last_used_planar`` tells which one cast the last
+    scan. The visible geoms (groups :data:`LIDAR_GEOMGROUP`, not transparent, static ones included,
+    no body excluded: ``mj_multiRay``'s rules) and their types are taken from the model once, at
+    construction; their poses and sizes are read at every scan.
+
     Args:
         model: the compiled model.
         laser_body_id: the body whose origin and x axis are the scanner's centre and 0 rad beam.
         params: beam model, range limits and noise (the ``scan_*`` fields).
         frame: the ``frame`` of the messages it makes.
+        planar: False casts every scan with ``mj_multiRay`` (for comparisons).
     """
 
     def __init__(
@@ -249,35 +270,90 @@ class Lidar:
         laser_body_id: int,
         params: SensorParams,
         frame: str = "laser",
+        *,
+        planar: bool = True,
     ) -> None:
         self.model = model
         self.body_id = laser_body_id
         self.params = params
         self.frame = frame
+        self.planar = planar
         n = params.scan_beams
         angles = params.scan_angle_min_rad + params.scan_angle_increment_rad * np.arange(n)
-        self._dirs_laser = np.stack([np.cos(angles), np.sin(angles), np.zeros(n)], axis=1)
+        self._cos = np.cos(angles)
+        self._sin = np.sin(angles)
+        self._vec = np.zeros((n, 3))
         self._geomid = np.zeros(n, dtype=np.int32)
         self._dist = np.zeros(n)
+        self._geom_ids = ray_visible_geoms(model, LIDAR_GEOMGROUP)
+        self._geom_types = model.geom_type[self._geom_ids].astype(np.int64)
+        k = self._geom_ids.size
+        self._kinds = np.zeros(k, dtype=np.int64)
+        self._section_ids = np.zeros(k, dtype=np.int64)
+        self._sections = np.zeros((k, SECTION_FIELDS))
+        self.last_used_planar = False
+
+    @property
+    def hit_geom_ids(self) -> NDArray[np.int32]:
+        """(n,) the geom each beam of the last :meth:`true_ranges` hit, -1 where none."""
+        return self._geomid.copy()
 
     def true_ranges(self, data: mujoco.MjData) -> FloatArray:
-        """(n,) exact distances to the first visible geom, -1 where nothing is within range [m]."""
-        R = data.xmat[self.body_id].reshape(3, 3)
-        vec = np.ascontiguousarray((self._dirs_laser @ R.T).ravel())
-        mujoco.mj_multiRay(
-            self.model,
-            data,
-            data.xpos[self.body_id],
-            vec,
-            LIDAR_GEOMGROUP,
-            1,
-            -1,
-            self._geomid,
-            self._dist,
-            None,
-            self.params.scan_beams,
-            self.params.scan_range_max_m,
-        )
+        """(n,) exact distances to the first visible geom, -1 where nothing is within range [m].
+
+        ``mj_multiRay`` also reports hits beyond its cutoff on geoms whose bounding sphere reaches
+        within it; they are -1 here whichever way the scan is cast.
+        """
+        p = self.params
+        R = data.xmat[self.body_id]
+        pnt = data.xpos[self.body_id]
+        m = self.model
+        used_planar = False
+        if self.planar:
+            used_planar = bool(
+                cast_lidar_planar(
+                    pnt,
+                    R,
+                    self._cos,
+                    self._sin,
+                    p.scan_angle_min_rad,
+                    p.scan_angle_increment_rad,
+                    self._geom_ids,
+                    self._geom_types,
+                    data.geom_xpos,
+                    data.geom_xmat,
+                    m.geom_size,
+                    m.geom_rbound,
+                    p.scan_range_max_m,
+                    self._vec,
+                    self._dist,
+                    self._geomid,
+                    self._kinds,
+                    self._section_ids,
+                    self._sections,
+                )
+            )
+        else:
+            fan_directions(R, self._cos, self._sin, self._vec)
+        self.last_used_planar = used_planar
+        if not used_planar:
+            mujoco.mj_multiRay(
+                m,
+                data,
+                pnt,
+                self._vec.ravel(),
+                LIDAR_GEOMGROUP,
+                1,
+                -1,
+                self._geomid,
+                self._dist,
+                None,
+                p.scan_beams,
+                p.scan_range_max_m,
+            )
+            beyond = self._dist > p.scan_range_max_m
+            self._dist[beyond] = -1.0
+            self._geomid[beyond] = -1
         return self._dist.copy()
 
     def measure(self, data: mujoco.MjData, rng: np.random.Generator, stamp_s: float) -> ScanInput:
