@@ -153,12 +153,13 @@ def test_contact_attribution_blames_the_robot_only_for_its_own_motion(model: Rob
 # --------------------------------------------------------------------------------------------------
 # the simulator
 # --------------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("pull_n", [200.0, 300.0])
-def test_a_300_newton_pull_into_a_box_ends_without_contact(pull_n: float) -> None:
+@pytest.mark.parametrize(("pull_n", "model"), [(200.0, "thesis"), (300.0, "thesis"), (200.0, "field")])
+def test_a_300_newton_pull_into_a_box_ends_without_contact(pull_n: float, model: str) -> None:
     # 200 N along the board is well inside the FT 300's range: the controller acts on it and drives
-    # the base at its speed limit into the box (it stops about 0.14 m short: the simulated LIDAR's
-    # σ of 4 cm puts the nearest hits closer than the box). 300 N saturates the sensor: a fault and
-    # a controlled stop.
+    # the base at its speed limit into the box; the thesis' bounded repulsion cannot hold that, the
+    # safety layer stops it (about 0.14 m short: the simulated LIDAR's σ of 4 cm puts the nearest
+    # hits closer than the box). 300 N saturates the sensor: a fault and a controlled stop. The
+    # field model may steer around the box instead; with either model there is no contact.
     from loadshare.sim.runner import run_scenario
 
     mapping = {"name": "pull_into_box", "description": "a strong pull straight into a box",
@@ -166,14 +167,16 @@ def test_a_300_newton_pull_into_a_box_ends_without_contact(pull_n: float) -> Non
                "world": {"obstacles": [{"shape": "box", "name": "box", "position_m": [1.9, 0.0],
                                         "size_m": [0.356, 0.356, 0.3]}]},
                "human": {"model": "force_profile", "frame": "robot",
-                         "segments": [{"kind": "step", "start_s": 0.2, "force_n": [pull_n, 0.0, 0.0]}]}}
+                         "segments": [{"kind": "step", "start_s": 0.2, "force_n": [pull_n, 0.0, 0.0]}]},
+               "controller": {"obstacle": {"model": model}}}
     # The box's face is 1.24 m ahead of the base's front.
     result = run_scenario(parse_scenario(mapping, "pull_into_box"), seed=0, record_scans=False)
     assert result.metrics["contacts"] == 0 and not result.metrics["collided"]
     assert result.metrics["min_base_clearance_m"] >= 0.75 * ControllerParams().safety.d_stop_m - 0.03
     if pull_n < 250.0:
         assert result.metrics["peak_base_speed_mps"] > 0.5  # it really was driven at the box
-        assert "stopped_for_obstacle" in set(result.recording["status"])
+        if model == "thesis":
+            assert "stopped_for_obstacle" in set(result.recording["status"])
 
 
 # --------------------------------------------------------------------------------------------------

@@ -11,8 +11,13 @@ collects the SPEC §9 metrics of each run. With an output folder it writes::
     OUT/<scenario>_trajectories.png     base paths of every controller over the obstacles
     OUT/<scenario>_lateral_velocity.png base velocity along base_link y against time
 
-Besides the SPEC §9 keys each row carries ``final_status`` (the controller status of the last
-control step) and ``blocked_at_end`` (that status is ``blocked``), which the dead-end target reads.
+A scenario file that pins ``obstacle.model`` (the thesis experiments pin ``thesis``) does not
+override the compared model: :func:`without_model_override` drops that key before the runs.
+
+Besides the SPEC §9 keys (and ``obstacle_braking_work_j``: the work by which the obstacle force
+opposed the motion, what the partner had to add because of it) each row carries ``final_status``
+(the controller status of the last control step) and ``blocked_at_end`` (that status is
+``blocked``), which the dead-end target reads.
 """
 
 from __future__ import annotations
@@ -37,11 +42,12 @@ from loadshare.report.plots import new_figure, save_figure
 from loadshare.report.rundata import RunData, load_run, obstacle_outline_m
 from loadshare.sim.metrics import METRIC_KEYS
 from loadshare.sim.runner import run_scenario
-from loadshare.sim.scenario import load_scenario
+from loadshare.sim.scenario import Scenario, load_scenario
 
 CONTROLLERS: tuple[str, ...] = typing.get_args(ObstacleModel)
-DEFAULT_SCENARIOS: tuple[str, ...] = ("passage_090", "passage_100", "passage_110", "passage_120", "doorway_offset",
-                                      "wall_face", "u_trap", "corner", "cluttered")
+DEFAULT_SCENARIOS: tuple[str, ...] = ("passage_090", "passage_090_offset", "passage_100", "passage_110",
+                                      "passage_120", "doorway_offset", "wall_face", "u_trap",
+                                      "reverse_wall", "corner", "cluttered")
 TABLE_FILE = "compare.md"
 JSON_FILE = "compare.json"
 COLORS = {"thesis": "#d62728", "field": "#1f4fd6"}
@@ -57,6 +63,21 @@ def controller_params(controller: str, base: ControllerParams | None = None) -> 
     name = require_choice("controller", controller, CONTROLLERS)
     p = base if base is not None else ControllerParams()
     return dataclasses.replace(p, obstacle=dataclasses.replace(p.obstacle, model=name))  # type: ignore[arg-type]
+
+
+def without_model_override(sc: Scenario) -> Scenario:
+    """``sc`` without an ``obstacle.model`` in its controller overrides: in a comparison the
+    compared model is the one that runs (a file that pins a model would otherwise win)."""
+    overrides = dict(sc.controller_overrides)
+    obstacle = overrides.get("obstacle")
+    if not isinstance(obstacle, Mapping) or "model" not in obstacle:
+        return sc
+    rest = {k: v for k, v in obstacle.items() if k != "model"}
+    if rest:
+        overrides["obstacle"] = rest
+    else:
+        del overrides["obstacle"]
+    return dataclasses.replace(sc, controller_overrides=overrides)
 
 
 def _status_keys(status: np.ndarray) -> dict[str, Any]:
@@ -95,7 +116,7 @@ def compare(
     """
     names = list(DEFAULT_SCENARIOS if scenarios is None else scenarios)
     params = {c: controller_params(c, base_params) for c in controllers}
-    loaded = [load_scenario(n) for n in names]
+    loaded = [without_model_override(load_scenario(n)) for n in names]
     out = None if out_dir is None else Path(out_dir)
     rows: list[dict[str, Any]] = []
     for sc in loaded:

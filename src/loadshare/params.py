@@ -347,7 +347,7 @@ class CostmapParams:
 class ObstacleParams:
     """Obstacle force (thesis 6.1, SPEC §5.4) and the choice of obstacle model."""
 
-    model: ObstacleModel = "thesis"  # thesis: costmap gradient (6.1); field: see issue 6
+    model: ObstacleModel = "field"  # field: footprint-aware field (docs/field.md); thesis: (6.1)
     # [N per (cost unit / m)] F_obs = -k_obs ∇U with U the 0–100 published cost. Not in the thesis:
     # calibrated so that the `frontal` pull stops with about 0.12 m clearance (see docs/calibration.md).
     k_obs: float = 0.016

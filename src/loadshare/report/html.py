@@ -45,6 +45,7 @@ MAIN_METRICS = (
     "mean_human_force_n",
     "peak_human_force_n",
     "human_work_j",
+    "obstacle_braking_work_j",
     "lateral_oscillation_rms_mps",
     "control_step_p50_us",
     "control_step_p99_us",

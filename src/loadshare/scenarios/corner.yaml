@@ -26,5 +26,8 @@ success:
   region: {x_m: [5.0, 7.0], y_m: [3.0, 9.0]}
 # The hard safety layer is off here: this scenario reproduces the thesis' controller (or compares the
 # obstacle models themselves), which had none. A copy without this line runs it with the layer on.
+# A thesis experiment: the thesis' obstacle model (the default is `field`); `loadshare compare`
+# replaces it with each compared model.
 controller:
+  obstacle: {model: thesis}
   safety: {enabled: false}

@@ -10,5 +10,8 @@ human:
     - {kind: pulse, start_s: 4.5, duration_s: 0.25, force_n: [-6.0, 0.0, 0.0]}
 # The hard safety layer is off here: this scenario reproduces the thesis' controller (or compares the
 # obstacle models themselves), which had none. A copy without this line runs it with the layer on.
+# A thesis experiment: the thesis' obstacle model (the default is `field`); `loadshare compare`
+# replaces it with each compared model.
 controller:
+  obstacle: {model: thesis}
   safety: {enabled: false}

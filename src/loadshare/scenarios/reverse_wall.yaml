@@ -23,5 +23,4 @@ sensors:
 # The hard safety layer is off here: this scenario compares the obstacle models themselves (and what
 # the rear LIDAR adds to the field). A copy without this line runs it with the layer on.
 controller:
-  obstacle: {model: field}
   safety: {enabled: false}

@@ -14,6 +14,10 @@ Definitions (all from the true simulated state unless named otherwise):
 - Human force: the human's *effort* (hand force beyond carrying their share of the board's weight).
   ``mean_human_force_n``/``peak_human_force_n`` of its magnitude, ``human_work_j`` = ∫ F · v dt with
   v the velocity of ``board_end`` (work the human does on the board; negative when braking).
+- Obstacle force: ``obstacle_work_j`` = ∫ F_obs · v dt with F_obs = (fx, fy, τz) the controller's
+  obstacle wrench on the base and v = (vx, vy, ωz) the true base twist, both in ``base_link``;
+  ``obstacle_braking_work_j`` = −∫ min(F_obs · v, 0) dt ≥ 0, the work by which the obstacle force
+  opposed the motion, i.e. what the partner had to add because of it (0 without an obstacle force).
 - ``lateral_oscillation_rms_mps``: RMS of the base velocity along ``base_link`` y while the base
   centre is inside the scenario's passage region (over the whole run when it has none; null when the
   base never entered it).
@@ -45,6 +49,7 @@ METRIC_KEYS = (
     "mean_human_force_n",
     "peak_human_force_n",
     "human_work_j",
+    "obstacle_braking_work_j",
     "lateral_oscillation_rms_mps",
     "control_step_p50_us",
     "control_step_p99_us",
@@ -96,6 +101,10 @@ def compute_metrics(
         lateral = _f(np.sqrt(np.mean(twist[inside, 1] ** 2))) if inside.any() else None
     else:
         lateral = _f(np.sqrt(np.mean(twist[:, 1] ** 2))) if n else None
+    # The controller's F_obs is in in-process recordings; a ROS bridge's recording has no such
+    # signal (the node publishes it on its own topic): then these metrics are null.
+    has_obs = "wrench_obs" in rec
+    obstacle_power = np.einsum("ij,ij->i", rec["wrench_obs"], twist) if has_obs and n else np.zeros(0)
     steps = rec["control_step_us"]
     out: dict[str, Any] = {
         "scenario": scenario.name,
@@ -120,6 +129,10 @@ def compute_metrics(
         "min_base_clearance_m": _f(rec["clearance_base_m"].min()) if n else None,
         "min_board_clearance_m": _f(rec["clearance_board_m"].min()) if n else None,
         "final_base_clearance_m": _f(rec["clearance_base_m"][-1]) if n else None,
+        "obstacle_work_j": _f(np.sum(obstacle_power) * dt) if has_obs else None,
+        "obstacle_braking_work_j": (
+            _f(-np.sum(np.minimum(obstacle_power, 0.0)) * dt) if has_obs else None
+        ),
         "final_base_pose_odom": [_f(v) for v in final_xy] + ([_f(pose[-1, 2])] if n else []),
     }
     if extra:
