@@ -39,8 +39,9 @@ Grid convention: ``costs[j, i]``, ``i`` along odom x, ``j`` along odom y (costma
   each end is clipped to the map in the order x-min, y-min, x-max (to ``end − 0.001``), y-max, then
   costmap_2d's Bresenham runs from the origin cell to the end cell inclusive, limited to
   ``ceil(raytrace_range/res)`` cells [Costmap2D::raytraceLine, bresenham2D, cellDistance]. The
-  clearing (:func:`loadshare.costmap_kernels.clear_rays`) runs costmap_2d's loop once per distinct end cell; it visits the
-  cells of the closed form of :func:`ray_offsets`, which traces many rays at once in numpy.
+  clearing (:func:`loadshare.costmap_kernels.clear_rays`) runs costmap_2d's loop once per
+  distinct end cell; it visits the cells of the closed form of :func:`ray_offsets`, which traces
+  many rays at once in numpy.
 * Marking: a point marks LETHAL (254) iff its squared distance to the sensor origin is
   ``< obstacle_range²`` and it lies on the map.
 * Footprint [Costmap2DROS, footprint.cpp]: written to the parameter server with ``ostream``'s 6
