@@ -289,7 +289,9 @@ def test_inside_the_margin_the_speed_toward_the_limit_is_capped(
 def test_huge_finite_inputs_give_finite_commands_within_limits(
     ik: TaskPriorityIK, q_nominal: np.ndarray
 ) -> None:
-    for magnitude in (1e10, 1e200, 1e300):
+    # up to the float range: 5 · 1.7e308 (the position gain times the pose error) overflows unless
+    # the inputs are scaled before they are combined
+    for magnitude in (1e10, 1e200, 1e300, 1.7e308):
         result = ik.solve(
             q_nominal,
             [magnitude, -magnitude, magnitude],

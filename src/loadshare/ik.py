@@ -27,6 +27,10 @@ inside the margin are also pushed away from their limits in the null space of bo
 Speed limits: one direction-preserving factor ``scale`` ≤ 1 on the whole 9-vector u (never
 per-axis clipping), so that every arm joint, the planar base speed and the yaw rate are within
 :class:`LimitsParams`.
+
+The arm solve, the speed scale and the joint targets are one compiled kernel (:func:`_arm_command`,
+numba) called once per :meth:`TaskPriorityIK.solve` after validation; it calls the same LAPACK SVD
+and BLAS products as numpy, in numpy's memory order, so it reproduces the vectorised form.
 """
 
 from __future__ import annotations
@@ -34,9 +38,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from loadshare.arrays import all_finite
 from loadshare.arrays import finite_vector as _vector
 from loadshare.errors import InputError
 from loadshare.kinematics import RobotModel
@@ -49,18 +55,216 @@ FloatArray = NDArray[np.float64]
 _RHS_MAGNITUDE_MAX = 1e6
 
 
-def _dls_gain(s: FloatArray, damping: float, threshold: float) -> tuple[FloatArray, float]:
-    """Per-singular-value gains σᵢ / (σᵢ² + λᵢ²) of the damping law, and σ_min."""
-    sigma_min = float(s[-1]) if s.size else 0.0
+# --------------------------------------------------------------------------------------------------
+# compiled numeric core: the damping law, the arm solve with held joints, speed scaling
+# --------------------------------------------------------------------------------------------------
+# Element-wise comparisons follow numpy's: np.maximum(a, b) is ``a if a > b else b`` and np.clip
+# keeps NaN, so signed zeros and every branch come out as in the vectorised form.
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _clip(x: float, lo: float, hi: float) -> float:  # pragma: no cover (compiled)
+    """``np.clip(x, lo, hi)`` of one float (NaN stays NaN)."""
+    if not (x > lo or math.isnan(x)):
+        x = lo
+    if not (x < hi or math.isnan(x)):
+        x = hi
+    return x
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _dls_gain(
+    s: FloatArray, damping: float, threshold: float
+) -> tuple[FloatArray, float]:  # pragma: no cover (compiled)
+    """Per-singular-value gains σᵢ / (σᵢ² + λᵢ²) of the damping law, and σ_min.
+
+    Args:
+        s: (k,) singular values, descending.
+        damping: λ_max ≥ 0.
+        threshold: ε ≥ 0.
+
+    Returns:
+        ((k,) gains, σ_min = s[-1], or 0 for k = 0).
+    """
+    k = s.size
+    sigma_min = s[k - 1] if k else 0.0
+    gain = np.zeros(k)
     if sigma_min >= threshold and sigma_min > 0.0:
-        return 1.0 / s, sigma_min  # the common case: no damping, the exact inverse
-    lam2 = np.zeros_like(s)
-    if threshold > 0.0:
-        lam2 = damping * damping * np.maximum(0.0, 1.0 - (s / threshold) ** 2)
-    denom = s * s + lam2
+        for i in range(k):
+            gain[i] = 1.0 / s[i]  # the common case: no damping, the exact inverse
+        return gain, sigma_min
     # Undamped zero singular values are dropped, as numpy.linalg.pinv does.
-    cutoff = max(1e-15, 1e-12 * (float(s[0]) if s.size else 0.0)) ** 2
-    return np.divide(s, denom, out=np.zeros_like(s), where=denom > cutoff), sigma_min
+    floor = 1e-12 * (s[0] if k else 0.0)
+    cutoff = (floor if floor > 1e-15 else 1e-15) ** 2
+    lam2_max = damping * damping
+    for i in range(k):
+        lam2 = 0.0
+        if threshold > 0.0:
+            ratio = s[i] / threshold
+            rest = 1.0 - ratio * ratio
+            lam2 = lam2_max * (0.0 if rest < 0.0 else rest)
+        denom = s[i] * s[i] + lam2
+        if denom > cutoff:
+            gain[i] = s[i] / denom
+    return gain, sigma_min
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _svd(A: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:  # pragma: no cover (compiled)
+    """``numpy.linalg.svd(A)``: U and Vt C-ordered like numpy's, so products use the same BLAS."""
+    U, s, Vt = np.linalg.svd(A)
+    return np.ascontiguousarray(U), s, np.ascontiguousarray(Vt)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _speed_caps(
+    dist_up: FloatArray, dist_down: FloatArray, margin: float, joint_speed: FloatArray
+) -> tuple[FloatArray, FloatArray]:  # pragma: no cover (compiled)
+    """Largest rates toward the upper (≥ 0) and lower (≤ 0) limits [rad/s]; inf off margin."""
+    cap_up = np.empty(6)
+    cap_down = np.empty(6)
+    for i in range(6):
+        up, down = np.inf, np.inf
+        if dist_up[i] < margin:
+            up = (dist_up[i] if dist_up[i] > 0.0 else 0.0) / (margin - dist_up[i])
+        if dist_down[i] < margin:
+            down = (dist_down[i] if dist_down[i] > 0.0 else 0.0) / (margin - dist_down[i])
+        cap_up[i] = joint_speed[i] * up
+        cap_down[i] = -joint_speed[i] * down
+    return cap_up, cap_down
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _solve_arm(
+    J_arm: FloatArray,
+    rhs: FloatArray,
+    q_arm: FloatArray,
+    joint_speed: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    damping: float,
+    threshold: float,
+    margin: float,
+    avoidance_gain: float,
+) -> tuple[FloatArray, float, NDArray[np.bool_]]:  # pragma: no cover (compiled)
+    """Arm rates of the secondary task, with joints beyond their position-limit cap held.
+
+    Args:
+        J_arm: (6, 6) C-ordered arm block of the secondary Jacobian.
+        rhs: (6,) secondary task velocity minus the base's share.
+        q_arm: (6,) arm joint positions [rad].
+        joint_speed, lower, upper: (6,) speed limits [rad/s] and position limits [rad].
+        damping, threshold: λ_max and ε of the damping law.
+        margin: ``limit_margin_rad``; avoidance_gain: ``limit_avoidance_gain`` [1/s].
+
+    Returns:
+        (arm rates (6,) [rad/s], σ_min of the unclamped arm block, (6,) held-joint mask).
+    """
+    U, s, Vt = _svd(J_arm)
+    gain, sigma_min = _dls_gain(s, damping, threshold)
+    qdot = Vt.T @ (gain * (U.T @ rhs))
+    held = np.zeros(6, dtype=np.bool_)
+    dist_up = upper - q_arm
+    dist_down = q_arm - lower
+    if min(dist_up.min(), dist_down.min()) >= margin:
+        return qdot, sigma_min, held  # the common case: no joint near a limit
+
+    cap_up, cap_down = _speed_caps(dist_up, dist_down, margin, joint_speed)
+    held_rate = np.zeros(6)
+    for _ in range(6):  # each pass holds at least one more joint, or ends
+        n_over = 0
+        for i in range(6):
+            if not held[i] and (qdot[i] > cap_up[i] or qdot[i] < cap_down[i]):
+                held[i] = True
+                held_rate[i] = _clip(qdot[i], cap_down[i], cap_up[i])
+                n_over += 1
+        if n_over == 0:
+            break
+        # The held joints' columns leave the matrix; their rates move to the right-hand side.
+        # J_held is column-major like numpy's J_arm[:, held], so its product runs the same BLAS.
+        J_free = J_arm.copy()
+        idx = np.flatnonzero(held)
+        J_held = np.empty((idx.size, 6)).T
+        for c in range(idx.size):
+            J_free[:, idx[c]] = 0.0
+            J_held[:, c] = J_arm[:, idx[c]]
+        U, s, Vt = _svd(J_free)
+        gain, _ = _dls_gain(s, damping, threshold)
+        qdot = Vt.T @ (gain * (U.T @ (rhs - J_held @ held_rate[idx])))
+        for c in range(idx.size):
+            qdot[idx[c]] = held_rate[idx[c]]
+
+    # Push away from limits in the null space of both tasks (zero unless redundancy remains).
+    z = np.zeros(6)
+    for i in range(6):
+        inside_down = margin - dist_down[i]
+        inside_up = margin - dist_up[i]
+        inside_down = 0.0 if inside_down < 0.0 else inside_down
+        inside_up = 0.0 if inside_up < 0.0 else inside_up
+        if not held[i]:
+            z[i] = avoidance_gain * (inside_down - inside_up)
+    if np.any(z != 0.0):
+        push = z - Vt.T @ (gain * s * (Vt @ z))
+        # Shorten the push (never reverse it) so that every joint stays within its cap.
+        alpha, moving = 1.0, False
+        for i in range(6):
+            if held[i]:
+                push[i] = 0.0
+            elif abs(push[i]) > 1e-12:
+                room = cap_up[i] - qdot[i] if push[i] > 0.0 else cap_down[i] - qdot[i]
+                if not moving or room / push[i] < alpha:
+                    alpha, moving = room / push[i], True
+        if moving:
+            qdot = qdot + _clip(alpha, 0.0, 1.0) * push
+    return qdot, sigma_min, held
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _arm_command(
+    J: FloatArray,
+    rhs: FloatArray,
+    q_arm: FloatArray,
+    joint_speed: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    damping: float,
+    threshold: float,
+    margin: float,
+    avoidance_gain: float,
+    base_ratio: float,
+    dt_s: float,
+) -> tuple[FloatArray, FloatArray, NDArray[np.int64], float, float]:  # pragma: no cover (compiled)
+    """The arm part of :meth:`TaskPriorityIK.solve`: rates, speed scale and joint targets.
+
+    Args:
+        J: (6, 9) whole-body Jacobian in ``base_link`` axes; columns 3–8 are the arm's.
+        rhs: (6,) arm task velocity (relative twist plus pose correction, pre-scaled).
+        q_arm, joint_speed, lower, upper, damping, threshold, margin, avoidance_gain: as in
+            :func:`_solve_arm`.
+        base_ratio: largest ratio of a base speed (planar, yaw) to its limit.
+        dt_s: control period [s].
+
+    Returns:
+        (scaled arm rates (6,) [rad/s], joint targets (6,) [rad], indices of held joints,
+        σ_min, the speed scale ≤ 1 of the whole solution).
+    """
+    J_arm = np.ascontiguousarray(J[:, 3:])
+    rhs = np.ascontiguousarray(rhs)
+    qdot, sigma_min, held = _solve_arm(
+        J_arm, rhs, q_arm, joint_speed, lower, upper, damping, threshold, margin, avoidance_gain
+    )
+    ratio = abs(qdot[0]) / joint_speed[0]
+    for i in range(1, 6):
+        r = abs(qdot[i]) / joint_speed[i]
+        if r > ratio or math.isnan(r):  # np.max: NaN wins
+            ratio = r
+    if base_ratio > ratio:
+        ratio = base_ratio
+    scale = 1.0 if ratio <= 1.0 else 1.0 / ratio
+    if scale < 1.0:
+        qdot = qdot * scale
+    target = np.empty(6)
+    for i in range(6):
+        target[i] = _clip(q_arm[i] + dt_s * qdot[i], lower[i], upper[i])
+    return qdot, target, np.flatnonzero(held), sigma_min, scale
 
 
 def damped_pseudoinverse(
@@ -80,7 +284,7 @@ def damped_pseudoinverse(
         (J⁺ (n, m), σ_min) with σ_min the smallest of the min(m, n) singular values.
     """
     U, s, Vt = np.linalg.svd(J, full_matrices=False)
-    gain, sigma_min = _dls_gain(s, damping, threshold)
+    gain, sigma_min = _dls_gain(s, float(damping), float(threshold))
     return (Vt.T * gain) @ U.T, sigma_min
 
 
@@ -194,93 +398,52 @@ class TaskPriorityIK:
             raise InputError(f"dt_s = {dt_s!r}: must be a finite number > 0")
         if pose_error_base is not None:
             error = _vector("pose_error_base", pose_error_base, 6)
-            rhs = rhs + self.params.ee_position_gain * error
-        J_arm = self.model.whole_body_jacobian_base(q_arm, self.frame)[:, 3:]
+            gain = self.params.ee_position_gain
+            with np.errstate(over="ignore", invalid="ignore"):
+                total = rhs + gain * error
+            if not all_finite(total):
+                # finite inputs near the float range overflowed: scale every input down first
+                # (directions kept), then add; the pre-scale below brings it to its bound anyway
+                big = max(float(np.abs(v).max()) for v in (xdot1, rhs, error))
+                f = _RHS_MAGNITUDE_MAX / big
+                xdot1, total = xdot1 * f, rhs * f + gain * (error * f)
+            rhs = total
+        J = self.model.whole_body_jacobian_base(q_arm, self.frame)
         # task_priority with J1 = [I₃ 0] and J2 = [J2_base J_arm]: J1⁺ = J1ᵀ, N1 = diag(0₃, I₆),
         # so q̇ = (ẋ1, J_arm⁺ (ẋ2 − J2_base ẋ1)), and J2 N1 has the singular values of J_arm. Since
         # J2_base ẋ1 is the desired base twist carried to the grasp point, ẋ2 − J2_base ẋ1 is the
         # relative twist plus the pose correction. Same maths as task_priority, one 6×6 SVD.
-        magnitude = max(float(np.abs(xdot1).max()), float(np.abs(rhs).max()))
+        vx, vy, wz = xdot1.tolist()
+        magnitude = max(abs(vx), abs(vy), abs(wz), *map(abs, rhs.tolist()))
         pre_scale = 1.0 if magnitude <= _RHS_MAGNITUDE_MAX else _RHS_MAGNITUDE_MAX / magnitude
         if pre_scale < 1.0:
-            xdot1 = xdot1 * pre_scale
+            vx, vy, wz = vx * pre_scale, vy * pre_scale, wz * pre_scale
             rhs = rhs * pre_scale
-        qdot_arm, sigma_min, clamped = self._solve_arm(J_arm, rhs, q_arm)
-
-        ratio = float((np.abs(qdot_arm) / self._joint_speed).max())
-        ratio = max(
-            ratio,
-            math.hypot(xdot1[0], xdot1[1]) / self.limits.base_speed_mps,
-            abs(xdot1[2]) / self.limits.base_yaw_rate_radps,
+        limits, p = self.limits, self.params
+        base_ratio = max(
+            math.hypot(vx, vy) / limits.base_speed_mps, abs(wz) / limits.base_yaw_rate_radps
         )
-        scale = 1.0 if ratio <= 1.0 else 1.0 / ratio
+        qdot_arm, target, clamped, sigma_min, scale = _arm_command(
+            J,
+            rhs,
+            q_arm,
+            self._joint_speed,
+            self._lower,
+            self._upper,
+            p.dls_damping,
+            p.dls_threshold,
+            p.limit_margin_rad,
+            p.limit_avoidance_gain,
+            base_ratio,
+            float(dt_s),
+        )
         if scale < 1.0:
-            xdot1 = xdot1 * scale
-            qdot_arm = qdot_arm * scale
-        target = np.clip(q_arm + dt_s * qdot_arm, self._lower, self._upper)
+            vx, vy, wz = vx * scale, vy * scale, wz * scale
         return IKResult(
-            twist_base=xdot1.copy(),
+            twist_base=np.array([vx, vy, wz]),
             joint_velocities_radps=qdot_arm,
             joint_positions_target_rad=target,
             scale=scale * pre_scale,
             sigma_min=sigma_min,
-            clamped_joints=clamped,
+            clamped_joints=tuple(clamped.tolist()),
         )
-
-    def _solve_arm(
-        self, J_arm: FloatArray, rhs: FloatArray, q_arm: FloatArray
-    ) -> tuple[FloatArray, float, tuple[int, ...]]:
-        """Arm rates of the secondary task, with joints beyond their position-limit cap held.
-
-        Returns:
-            (arm rates (6,) [rad/s], σ_min of the unclamped arm block, indices of held joints).
-        """
-        p = self.params
-        U, s, Vt = np.linalg.svd(J_arm)
-        gain, sigma_min = _dls_gain(s, p.dls_damping, p.dls_threshold)
-        qdot = Vt.T @ (gain * (U.T @ rhs))
-        dist_up = self._upper - q_arm
-        dist_down = q_arm - self._lower
-        margin = p.limit_margin_rad
-        if min(float(dist_up.min()), float(dist_down.min())) >= margin:
-            return qdot, sigma_min, ()  # the common case: no joint near a limit
-
-        cap_up, cap_down = self._speed_caps(dist_up, dist_down, margin)
-        held = np.zeros(6, dtype=bool)
-        held_rate = np.zeros(6)
-        for _ in range(6):  # each pass holds at least one more joint, or ends
-            over = ~held & ((qdot > cap_up) | (qdot < cap_down))
-            if not over.any():
-                break
-            held |= over
-            held_rate[over] = np.clip(qdot[over], cap_down[over], cap_up[over])
-            U, s, Vt = np.linalg.svd(np.where(held, 0.0, J_arm))
-            gain, _ = _dls_gain(s, p.dls_damping, p.dls_threshold)
-            qdot = Vt.T @ (gain * (U.T @ (rhs - J_arm[:, held] @ held_rate[held])))
-            qdot[held] = held_rate[held]
-
-        # Push away from limits in the null space of both tasks (zero unless redundancy remains).
-        inside_down = np.maximum(0.0, margin - dist_down)
-        inside_up = np.maximum(0.0, margin - dist_up)
-        z = np.where(held, 0.0, p.limit_avoidance_gain * (inside_down - inside_up))
-        if z.any():
-            push = z - Vt.T @ (gain * s * (Vt @ z))
-            push[held] = 0.0
-            # Shorten the push (never reverse it) so that every joint stays within its cap.
-            room = np.where(push > 0.0, cap_up - qdot, cap_down - qdot)
-            moving = np.abs(push) > 1e-12
-            if moving.any():
-                alpha = float(np.clip((room[moving] / push[moving]).min(), 0.0, 1.0))
-                qdot = qdot + alpha * push
-        return qdot, sigma_min, tuple(int(i) for i in np.flatnonzero(held))
-
-    def _speed_caps(
-        self, dist_up: FloatArray, dist_down: FloatArray, margin: float
-    ) -> tuple[FloatArray, FloatArray]:
-        """Largest rates toward the upper (≥ 0) and lower (≤ 0) limits [rad/s]; inf off margin."""
-        with np.errstate(divide="ignore", invalid="ignore"):
-            up = np.where(dist_up < margin, np.maximum(dist_up, 0.0) / (margin - dist_up), np.inf)
-            down = np.where(
-                dist_down < margin, np.maximum(dist_down, 0.0) / (margin - dist_down), np.inf
-            )
-        return self._joint_speed * up, -self._joint_speed * down
