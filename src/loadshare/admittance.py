@@ -41,13 +41,17 @@ Choices, and why:
 * **Measured dt** is clamped to ``[dt_min_s, dt_max_s]`` (``dt <= 0`` to ``dt_min_s``, an overrun
   to ``dt_max_s``) and the clamp is reported. It is then quantised to 1 µs and (Φ, Γ) are cached
   per quantised dt in a small LRU. One expm of the 24 × 24 augmented matrix (all six axes at once;
-  its cross-axis blocks are forced to exact zeros) costs about 40 µs, a cached step about 10 µs.
+  its cross-axis blocks are forced to exact zeros) costs about 40 µs, a cached step about 4 µs.
   A measured dt jitters (ROS timing), so a plain per-µs cache would miss on most steps; a miss is
   therefore composed from two exactly discretised pieces, ``dt = n·100 µs + m·1 µs``, using the
   ZOH semigroup property ``Φ(a+b) = Φ(a) Φ(b)``, ``Γ(a+b) = Φ(a) Γ(b) + Γ(a)`` (exact for an input
   held over the whole step). Each piece is an expm computed once, so after a short warm-up
   (≈ 100 fine pieces and the few coarse ones around the nominal period) no step computes an
   expm. The value for a given quantised dt does not depend on the cache history.
+* **The step** ``s ← Φ s + Γ u`` runs in one small compiled kernel (:func:`_propagate`, numba):
+  numpy's matrix-vector products cost about 1 µs each at this size, mostly call overhead. It sums
+  the same products as ``Φ @ s + Γ @ u`` in row order; BLAS may add them in another order, so a
+  state can differ from numpy's in the last bits (about 1e-16 of the state's size).
 * **Stability.** Φ of a damped axis has spectral radius < 1. With ``K = 0`` the error ``e`` is a
   pure integrator of a damped ``v`` (eigenvalue exactly 1, semisimple: the EE drifts a finite
   amount and stops), likewise ``w`` on a base axis with ``D_base = 0``;
@@ -60,6 +64,7 @@ import math
 from collections import OrderedDict
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
@@ -208,8 +213,7 @@ class TwoMassAdmittance:
         phi, gamma, computed = self._lookup(key)
         if x_error_measured is not None:
             self._s[:6] = _vec("x_error_measured", x_error_measured, 6)
-        u = np.concatenate([f_ext, f_obs])
-        self._s = phi @ self._s + gamma @ u
+        self._s = _propagate(phi, gamma, self._s, f_ext, f_obs)
         return AdmittanceResult(
             twist_base_des=self._s[12:].copy(),
             twist_ee_rel_des=self._s[6:12].copy(),
@@ -323,6 +327,37 @@ class TwoMassAdmittance:
             self._discretisations += 1
             self._pieces[length_us] = entry
         return entry
+
+
+@numba.njit(cache=True, nogil=True)
+def _propagate(
+    phi: FloatArray, gamma: FloatArray, s: FloatArray, f_ext: FloatArray, f_obs: FloatArray
+) -> FloatArray:  # pragma: no cover (compiled)
+    """One exact ZOH step ``Φ s + Γ u`` with ``u = (F_ext, F_obs)``.
+
+    Args:
+        phi: (n, n) Φ.
+        gamma: (n, 6 + k) Γ; its first 6 columns act on F_ext, the others on F_obs.
+        s: (n,) state before the step.
+        f_ext: (6,) F_ext.
+        f_obs: (k,) F_obs.
+
+    Returns:
+        (n,) the state after the step (a new array).
+    """
+    n, n_ext = s.size, f_ext.size
+    out = np.empty(n)
+    for i in range(n):
+        free = 0.0
+        for j in range(n):
+            free += phi[i, j] * s[j]
+        forced = 0.0
+        for j in range(n_ext):
+            forced += gamma[i, j] * f_ext[j]
+        for j in range(f_obs.size):
+            forced += gamma[i, n_ext + j] * f_obs[j]
+        out[i] = free + forced
+    return out
 
 
 def x_error_from_poses(

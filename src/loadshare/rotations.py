@@ -4,6 +4,11 @@ Conventions: a rotation matrix ``R_a_b`` maps vectors from frame ``b`` to frame 
 vector ``r = θ·u`` is the axis ``u`` scaled by the angle ``θ`` [rad]; quaternions are ordered
 (x, y, z, w) as in ROS messages. Everything goes through the unit quaternion, which keeps both
 directions accurate to rounding near θ = 0 (no 0/0) and near θ = π (no arccos of ≈ −1).
+
+The maths runs on Python floats (the private ``_..._of_...`` helpers, one per conversion); the
+public functions check their input, call them, and build the array once. The two compositions the
+control cycle calls (:func:`matrix_from_rotvec`, :func:`rotvec_from_matrix`) pass the intermediate
+quaternion along as floats instead of checking it again: it comes from this module.
 """
 
 from __future__ import annotations
@@ -13,29 +18,87 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from loadshare.arrays import all_finite
 from loadshare.arrays import finite_vector as _vector
 from loadshare.errors import InputError
 
 FloatArray = NDArray[np.float64]
+Quat = tuple[float, float, float, float]
 
 
-def _matrix3(name: str, value: ArrayLike) -> FloatArray:
+def _matrix3(name: str, value: ArrayLike) -> list[list[float]]:
+    """``value`` as the rows of a finite 3×3 matrix, in Python floats."""
     try:
         out = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
         raise InputError(f"{name} = {value!r}: must contain numbers only") from None
-    if out.shape != (3, 3) or not all_finite(out):
-        raise InputError(f"{name} = {value!r}: must be a finite 3×3 matrix")
-    return out
+    if out.shape == (3, 3):
+        rows: list[list[float]] = out.tolist()
+        if all(map(math.isfinite, (*rows[0], *rows[1], *rows[2]))):
+            return rows
+    raise InputError(f"{name} = {value!r}: must be a finite 3×3 matrix")
 
 
-def _unit_quat(quat_xyzw: ArrayLike) -> list[float]:
-    q = _vector("quat_xyzw", quat_xyzw, 4).tolist()
+def _unit(q: tuple[float, ...] | list[float], quat_xyzw: object) -> Quat:
+    """``q`` divided by its norm; ``quat_xyzw`` is what the caller was given (for the message)."""
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     if n < 1e-12:
         raise InputError(f"quat_xyzw = {quat_xyzw!r}: must have a non-zero norm")
-    return [v / n for v in q]
+    return q[0] / n, q[1] / n, q[2] / n, q[3] / n
+
+
+def _unit_quat(quat_xyzw: ArrayLike) -> Quat:
+    return _unit(_vector("quat_xyzw", quat_xyzw, 4).tolist(), quat_xyzw)
+
+
+def _matrix_of_unit_quat(x: float, y: float, z: float, w: float) -> FloatArray:
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz = x * y, x * z, y * z
+    xw, yw, zw = x * w, y * w, z * w
+    return np.array(
+        (
+            1 - 2 * (yy + zz), 2 * (xy - zw), 2 * (xz + yw),
+            2 * (xy + zw), 1 - 2 * (xx + zz), 2 * (yz - xw),
+            2 * (xz - yw), 2 * (yz + xw), 1 - 2 * (xx + yy),
+        )
+    ).reshape(3, 3)  # fmt: skip
+
+
+def _quat_of_matrix(rows: list[list[float]]) -> Quat:
+    """Shepperd's method (largest of trace and diagonal), normalised, ``w >= 0``."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = rows
+    tr = m00 + m11 + m22
+    if tr >= max(m00, m11, m22):
+        s = 2.0 * math.sqrt(max(1.0 + tr, 0.0))
+        q = ((m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, s / 4)
+    elif m00 >= m11 and m00 >= m22:
+        s = 2.0 * math.sqrt(max(1.0 + m00 - m11 - m22, 0.0))
+        q = (s / 4, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s)
+    elif m11 >= m22:
+        s = 2.0 * math.sqrt(max(1.0 - m00 + m11 - m22, 0.0))
+        q = ((m01 + m10) / s, s / 4, (m12 + m21) / s, (m02 - m20) / s)
+    else:
+        s = 2.0 * math.sqrt(max(1.0 - m00 - m11 + m22, 0.0))
+        q = ((m02 + m20) / s, (m12 + m21) / s, s / 4, (m10 - m01) / s)
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    x, y, z, w = q[0] / n, q[1] / n, q[2] / n, q[3] / n
+    return (-x, -y, -z, -w) if w < 0.0 else (x, y, z, w)
+
+
+def _quat_of_rotvec(x: float, y: float, z: float) -> Quat:
+    theta = math.sqrt(x * x + y * y + z * z)
+    # sin(θ/2)/θ; its Taylor series below 1e-4 rad is exact to rounding (next term θ⁴/3840)
+    k = math.sin(0.5 * theta) / theta if theta > 1e-4 else 0.5 - theta * theta / 48.0
+    return k * x, k * y, k * z, math.cos(0.5 * theta)
+
+
+def _rotvec_of_unit_quat(x: float, y: float, z: float, w: float) -> FloatArray:
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    s = math.sqrt(x * x + y * y + z * z)
+    if s < 1e-300:
+        return np.zeros(3)
+    k = 2.0 * math.atan2(s, w) / s
+    return np.array((k * x, k * y, k * z))
 
 
 def skew(v: ArrayLike) -> FloatArray:
@@ -63,14 +126,7 @@ def matrix_from_quat(quat_xyzw: ArrayLike) -> FloatArray:
     Raises:
         InputError: if the quaternion is not 4 finite numbers or has (near) zero norm.
     """
-    x, y, z, w = _unit_quat(quat_xyzw)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    return _matrix_of_unit_quat(*_unit_quat(quat_xyzw))
 
 
 def quat_from_matrix(R: ArrayLike) -> FloatArray:
@@ -84,23 +140,7 @@ def quat_from_matrix(R: ArrayLike) -> FloatArray:
     Returns:
         (4,) unit quaternion (x, y, z, w), ``w >= 0``.
     """
-    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = _matrix3("R", R).tolist()
-    tr = m00 + m11 + m22
-    if tr >= max(m00, m11, m22):
-        s = 2.0 * math.sqrt(max(1.0 + tr, 0.0))
-        q = [(m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, s / 4]
-    elif m00 >= m11 and m00 >= m22:
-        s = 2.0 * math.sqrt(max(1.0 + m00 - m11 - m22, 0.0))
-        q = [s / 4, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s]
-    elif m11 >= m22:
-        s = 2.0 * math.sqrt(max(1.0 - m00 + m11 - m22, 0.0))
-        q = [(m01 + m10) / s, s / 4, (m12 + m21) / s, (m02 - m20) / s]
-    else:
-        s = 2.0 * math.sqrt(max(1.0 - m00 - m11 + m22, 0.0))
-        q = [(m02 + m20) / s, (m12 + m21) / s, s / 4, (m10 - m01) / s]
-    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    out = np.array(q) / n
-    return -out if out[3] < 0.0 else out
+    return np.array(_quat_of_matrix(_matrix3("R", R)))
 
 
 def quat_from_rotvec(rotvec: ArrayLike) -> FloatArray:
@@ -112,11 +152,7 @@ def quat_from_rotvec(rotvec: ArrayLike) -> FloatArray:
     Returns:
         (4,) unit quaternion (x, y, z, w).
     """
-    x, y, z = _vector("rotvec", rotvec, 3).tolist()
-    theta = math.sqrt(x * x + y * y + z * z)
-    # sin(θ/2)/θ; its Taylor series below 1e-4 rad is exact to rounding (next term θ⁴/3840)
-    k = math.sin(0.5 * theta) / theta if theta > 1e-4 else 0.5 - theta * theta / 48.0
-    return np.array([k * x, k * y, k * z, math.cos(0.5 * theta)])
+    return np.array(_quat_of_rotvec(*_vector("rotvec", rotvec, 3).tolist()))
 
 
 def rotvec_from_quat(quat_xyzw: ArrayLike) -> FloatArray:
@@ -128,14 +164,7 @@ def rotvec_from_quat(quat_xyzw: ArrayLike) -> FloatArray:
     Returns:
         (3,) rotation vector [rad] with norm <= π.
     """
-    x, y, z, w = _unit_quat(quat_xyzw)
-    if w < 0.0:
-        x, y, z, w = -x, -y, -z, -w
-    s = math.sqrt(x * x + y * y + z * z)
-    if s < 1e-300:
-        return np.zeros(3)
-    k = 2.0 * math.atan2(s, w) / s
-    return np.array([k * x, k * y, k * z])
+    return _rotvec_of_unit_quat(*_unit_quat(quat_xyzw))
 
 
 def matrix_from_rotvec(rotvec: ArrayLike) -> FloatArray:
@@ -147,7 +176,11 @@ def matrix_from_rotvec(rotvec: ArrayLike) -> FloatArray:
     Returns:
         (3, 3) rotation matrix.
     """
-    return matrix_from_quat(quat_from_rotvec(rotvec))
+    # A finite rotation vector gives a finite quaternion of norm ≈ 1 (an infinite angle makes
+    # math.sin raise), so the quaternion is not checked again; normalising it keeps the rounding
+    # of matrix_from_quat(quat_from_rotvec(rotvec)).
+    q = _quat_of_rotvec(*_vector("rotvec", rotvec, 3).tolist())
+    return _matrix_of_unit_quat(*_unit(q, q))
 
 
 def rotvec_from_matrix(R: ArrayLike) -> FloatArray:
@@ -161,7 +194,10 @@ def rotvec_from_matrix(R: ArrayLike) -> FloatArray:
     Returns:
         (3,) rotation vector [rad] with norm <= π.
     """
-    return rotvec_from_quat(quat_from_matrix(R))
+    q = _quat_of_matrix(_matrix3("R", R))
+    if not all(map(math.isfinite, q)):  # entries so large that Shepperd's sums overflow
+        return rotvec_from_quat(np.array(q))  # raises the InputError naming quat_xyzw
+    return _rotvec_of_unit_quat(*_unit(q, q))
 
 
 def yaw_matrix(yaw_rad: float) -> FloatArray:
@@ -186,5 +222,5 @@ def yaw_from_matrix(R: ArrayLike) -> float:
     Returns:
         yaw [rad].
     """
-    m = _matrix3("R", R)
-    return math.atan2(float(m[1, 0]), float(m[0, 0]))
+    rows = _matrix3("R", R)
+    return math.atan2(rows[1][0], rows[0][0])
