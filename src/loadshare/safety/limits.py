@@ -25,13 +25,22 @@ Order, and why:
 
 The controlled stop (faults, watchdogs) decelerates each vector with one factor at the largest rate
 every acceleration limit allows, so it reaches zero in ``max(|v|/a, |wz|/α)`` and then holds.
+
+Cost: this runs every control step on 3- and 6-vectors, where each numpy call costs more than its
+arithmetic. The base twist is limited in Python floats, the arm rates in one compiled kernel
+(:func:`_limit_arm`, numba), both in the order of the original numpy formulation: the results are
+its own bit for bit, except where the tool speed ``|J_lin q̇|`` enters (the kernel sums in index
+order, numpy's BLAS with fused multiply-adds; a difference of a few ulp). The workspace bound keeps
+numpy's norms. Public inputs are checked; the previous command, the limiter's own output, is not.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -42,12 +51,29 @@ from loadshare.io_types import FloatArray
 from loadshare.params import IKParams, LimitsParams
 
 _STOP_ROUNDING = 1e-9  # a remainder this close to one step of deceleration is stopped at once
+_FLOAT64 = np.dtype(np.float64)
+
+Floats = Sequence[float] | FloatArray  # a 3- or 6-vector, as Python floats or as an array
 
 
 def _dt(dt_s: float) -> float:
     if isinstance(dt_s, bool) or not isinstance(dt_s, (int, float)) or not math.isfinite(dt_s):
         raise InputError(f"dt_s = {dt_s!r}: must be a finite number of seconds")
     return max(float(dt_s), 0.0)
+
+
+def _floats(name: str, value: ArrayLike, length: int) -> tuple[FloatArray, list[float]]:
+    """:func:`loadshare.arrays.finite_vector` of ``value`` and its elements as Python floats.
+
+    A float64 vector of the right shape (what the control cycle passes) is checked in one pass over
+    its elements; anything else, or a non-finite element, goes through ``finite_vector`` (same errors).
+    """
+    if type(value) is np.ndarray and value.dtype == _FLOAT64 and value.shape == (length,):
+        elements: list[float] = value.tolist()
+        if all(map(math.isfinite, elements)):
+            return value, elements
+    out = _vec(name, value, length)
+    return out, out.tolist()
 
 
 def scale_for(magnitudes: ArrayLike, bounds: ArrayLike) -> float:
@@ -81,13 +107,13 @@ def _scale2(m1: float, b1: float, m2: float, b2: float) -> float:
     return s
 
 
-def base_speed_scale(twist_base: FloatArray, limits: LimitsParams) -> float:
+def base_speed_scale(twist_base: Floats, limits: LimitsParams) -> float:
     """Factor bringing the base twist within the linear-speed and yaw-rate limits."""
     return _scale2(math.hypot(twist_base[0], twist_base[1]), limits.base_speed_mps,
                    abs(twist_base[2]), limits.base_yaw_rate_radps)
 
 
-def base_accel_scale(change: FloatArray, dt_s: float, limits: LimitsParams) -> float:
+def base_accel_scale(change: Floats, dt_s: float, limits: LimitsParams) -> float:
     """Factor bringing a change of the base twist over ``dt_s`` within the acceleration limits."""
     return _scale2(math.hypot(change[0], change[1]), limits.base_accel_mps2 * dt_s,
                    abs(change[2]), limits.base_yaw_accel_radps2 * dt_s)
@@ -128,15 +154,22 @@ def limit_base_twist(twist_base: ArrayLike, twist_prev: ArrayLike, dt_s: float,
     Returns:
         The :class:`LimitedVector`.
     """
-    u = _vec("twist_base", twist_base, 3)
-    prev = _vec("twist_prev", twist_prev, 3)
-    dt = _dt(dt_s)
+    _, u = _floats("twist_base", twist_base, 3)
+    _, prev = _floats("twist_prev", twist_prev, 3)
+    return _limit_base(u, prev, _dt(dt_s), limits)
+
+
+def _limit_base(u: Sequence[float], prev: Sequence[float], dt: float,
+                limits: LimitsParams) -> LimitedVector:
+    """:func:`limit_base_twist` of checked floats (``dt`` ≥ 0)."""
+    vx, vy, wz = u
+    px, py, pz = prev
     s_v = base_speed_scale(u, limits)
-    u1 = s_v * u
-    s_a = base_accel_scale(u1 - prev, dt, limits)
-    u2 = prev + s_a * (u1 - prev)
+    change = (s_v * vx - px, s_v * vy - py, s_v * wz - pz)
+    s_a = base_accel_scale(change, dt, limits)
+    u2 = (px + s_a * change[0], py + s_a * change[1], pz + s_a * change[2])
     s_p = base_speed_scale(u2, limits)
-    return LimitedVector(s_p * u2, s_v, s_a, s_p < 1.0)
+    return LimitedVector(np.array([s_p * u2[0], s_p * u2[1], s_p * u2[2]]), s_v, s_a, s_p < 1.0)
 
 
 def controlled_stop_twist(twist_prev: ArrayLike, dt_s: float, limits: LimitsParams) -> FloatArray:
@@ -150,43 +183,85 @@ def controlled_stop_twist(twist_prev: ArrayLike, dt_s: float, limits: LimitsPara
     Returns:
         (3,) ``twist_prev · (1 − f)`` with the largest f ≤ 1 every acceleration limit allows.
     """
-    prev = _vec("twist_prev", twist_prev, 3)
-    f = base_accel_scale(prev, _dt(dt_s), limits)
-    return prev * (0.0 if f >= 1.0 - _STOP_ROUNDING else 1.0 - f)
+    _, prev = _floats("twist_prev", twist_prev, 3)
+    return np.array(_stop_twist(prev, _dt(dt_s), limits))
+
+
+def _stop_twist(prev: Sequence[float], dt: float, limits: LimitsParams) -> list[float]:
+    f = base_accel_scale(prev, dt, limits)
+    keep = 0.0 if f >= 1.0 - _STOP_ROUNDING else 1.0 - f
+    return [p * keep for p in prev]
 
 
 # --------------------------------------------------------------------------------------------------
-# arm joint rates
+# arm joint rates: one compiled kernel (a dozen 6-element loops cost less there than in Python)
 # --------------------------------------------------------------------------------------------------
-def joint_speed_caps(q_arm: FloatArray, limits: LimitsParams,
-                     margin_rad: float) -> tuple[FloatArray, FloatArray]:
-    """Largest rates toward the upper (≥ 0) and lower (≤ 0) joint limits [rad/s].
+_NO_TOOL = (0, 6)  # shape of the Jacobian rows given for "no tool-speed limit"
 
-    Within ``margin_rad`` of a limit the speed toward it falls linearly to zero at the limit (the
-    cap of :class:`loadshare.ik.TaskPriorityIK`).
-    """
-    up, down = [], []
-    for q, speed, lower, upper in zip(q_arm.tolist(), limits.joint_speed_radps,
-                                      limits.joint_lower_rad, limits.joint_upper_rad, strict=True):
+
+def _arm_limits(limits: LimitsParams) -> FloatArray:
+    """(4, 6) rows joint speed [rad/s], joint acceleration [rad/s²], lower and upper limit [rad]."""
+    return np.array([limits.joint_speed_radps, limits.joint_accel_radps2, limits.joint_lower_rad,
+                     limits.joint_upper_rad])
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _speed_caps(q_arm: FloatArray, arm: FloatArray,
+                margin_rad: float) -> tuple[FloatArray, FloatArray]:  # pragma: no cover (compiled)
+    """:func:`joint_speed_caps` (``arm`` from :func:`_arm_limits`)."""
+    cap_up = np.empty(6)
+    cap_down = np.empty(6)
+    for i in range(6):
+        q, speed, lower, upper = q_arm[i], arm[0, i], arm[2, i], arm[3, i]
         if margin_rad > 0.0:
             f_up = min(max((upper - q) / margin_rad, 0.0), 1.0)
             f_down = min(max((q - lower) / margin_rad, 0.0), 1.0)
         else:
-            f_up, f_down = float(q < upper), float(q > lower)
-        up.append(speed * f_up)
-        down.append(-speed * f_down)
-    return np.array(up), np.array(down)
+            f_up = 1.0 if q < upper else 0.0
+            f_down = 1.0 if q > lower else 0.0
+        cap_up[i] = speed * f_up
+        cap_down[i] = -speed * f_down
+    return cap_up, cap_down
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _rows_times(J_tool_lin: FloatArray, v: FloatArray) -> FloatArray:  # pragma: no cover (compiled)
+    """``J_lin @ v`` summed in index order."""
+    out = np.zeros(J_tool_lin.shape[0])
+    for r in range(J_tool_lin.shape[0]):
+        for j in range(6):
+            out[r] += J_tool_lin[r, j] * v[j]
+    return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _dot(a: FloatArray, b: FloatArray) -> float:  # pragma: no cover (compiled)
+    """``a @ b`` summed in index order."""
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
+    return s
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _tool_speed(J_tool_lin: FloatArray, qdot: FloatArray) -> float:  # pragma: no cover (compiled)
+    """Tool speed ``|J_lin q̇|`` [m/s] (0 for a Jacobian without rows)."""
+    tool = _rows_times(J_tool_lin, qdot)
+    return math.sqrt(_dot(tool, tool))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _arm_speed_scale(qdot: FloatArray, cap_up: FloatArray, cap_down: FloatArray,
-                     J_tool_lin: FloatArray | None, limits: LimitsParams) -> float:
-    """:func:`scale_for` of the joint speeds, the position caps and the tool speed (plain floats).
+                     J_tool_lin: FloatArray, arm: FloatArray,
+                     tool_speed_mps: float) -> float:  # pragma: no cover (compiled)
+    """:func:`scale_for` of the joint speeds, the position caps and the tool speed.
 
-    The bounds per joint: |q̇| ≤ speed, q̇ ≤ cap_up where q̇ > 0, −q̇ ≤ −cap_down where q̇ < 0.
+    The bounds per joint: |q̇| ≤ speed, q̇ ≤ cap_up where q̇ > 0, −q̇ ≤ −cap_down where q̇ < 0; and
+    ``|J_lin q̇| ≤ tool_speed_mps``.
     """
     s = 1.0
-    for v, speed, up, down in zip(qdot.tolist(), limits.joint_speed_radps, cap_up.tolist(),
-                                  cap_down.tolist(), strict=True):
+    for i in range(6):
+        v, speed, up, down = qdot[i], arm[0, i], cap_up[i], cap_down[i]
         a = abs(v)
         if a > speed:
             s = min(s, speed / a)
@@ -194,22 +269,113 @@ def _arm_speed_scale(qdot: FloatArray, cap_up: FloatArray, cap_down: FloatArray,
             s = min(s, up / v)
         elif v < 0.0 and a > -down:
             s = min(s, -down / a)
-    if J_tool_lin is not None:
-        tool = J_tool_lin @ qdot
-        speed_tool = math.sqrt(float(tool @ tool))  # as numpy.linalg.norm computes it
-        if speed_tool > limits.tool_speed_mps:
-            s = min(s, limits.tool_speed_mps / speed_tool)
+    speed_tool = _tool_speed(J_tool_lin, qdot)
+    if speed_tool > tool_speed_mps:
+        s = min(s, tool_speed_mps / speed_tool)
     return s
 
 
-def _accel_scale(change: FloatArray, accel: tuple[float, ...], dt_s: float) -> float:
-    """:func:`scale_for` of |change| against ``accel · dt_s`` (plain floats)."""
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _accel_scale(change: FloatArray, accel: FloatArray,
+                 dt_s: float) -> float:  # pragma: no cover (compiled)
+    """:func:`scale_for` of |change| against ``accel · dt_s``."""
     s = 1.0
-    for c, a in zip(change.tolist(), accel, strict=True):
-        bound = a * dt_s
-        if abs(c) > bound:
-            s = min(s, bound / abs(c))
+    for i in range(change.shape[0]):
+        bound = accel[i] * dt_s
+        if abs(change[i]) > bound:
+            s = min(s, bound / abs(change[i]))
     return s
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _stop_joints(qdot_prev: FloatArray, accel: FloatArray,
+                 dt_s: float) -> FloatArray:  # pragma: no cover (compiled)
+    """:func:`controlled_stop_joints` (``dt_s`` ≥ 0)."""
+    f = _accel_scale(qdot_prev, accel, dt_s)
+    return qdot_prev * (0.0 if f >= 1.0 - _STOP_ROUNDING else 1.0 - f)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _largest_fraction(start: FloatArray, direction: FloatArray, cap_up: FloatArray,
+                      cap_down: FloatArray, J_tool_lin: FloatArray, arm: FloatArray,
+                      tool_speed_mps: float) -> float:  # pragma: no cover (compiled)
+    """Largest λ ∈ [0, 1] with ``start + λ direction`` within every speed-type cap (−1: not even 0)."""
+    room = 1.0
+    for i in range(6):
+        upper, lower = min(cap_up[i], arm[0, i]), max(cap_down[i], -arm[0, i])
+        if start[i] > upper + 1e-12 or start[i] < lower - 1e-12:
+            return -1.0
+        if direction[i] > 0.0:
+            room = min(room, (upper - start[i]) / direction[i])
+        elif direction[i] < 0.0:
+            room = min(room, (lower - start[i]) / direction[i])
+    lam = min(1.0, room)
+    if J_tool_lin.shape[0] > 0:
+        # |J (start + λ d)|² ≤ V²: a λ² + b λ + c ≤ 0 with c ≤ 0 at a feasible start.
+        js = _rows_times(J_tool_lin, start)
+        jd = _rows_times(J_tool_lin, direction)
+        a, b = _dot(jd, jd), 2.0 * _dot(js, jd)
+        c = _dot(js, js) - tool_speed_mps ** 2
+        if c > 1e-12:
+            return -1.0
+        if a > 0.0:
+            lam = min(lam, (-b + math.sqrt(max(b * b - 4.0 * a * c, 0.0))) / (2.0 * a))
+    return max(lam, 0.0)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _limit_arm(qdot_arm: FloatArray, qdot_prev: FloatArray, q_arm: FloatArray, dt_s: float,
+               J_tool_lin: FloatArray, arm: FloatArray, tool_speed_mps: float, margin_rad: float,
+               out: FloatArray) -> tuple[float, float, bool]:  # pragma: no cover (compiled)
+    """:func:`limit_joint_velocities` of checked inputs (dt_s ≥ 0) into ``out``.
+
+    Returns:
+        (speed_scale, accel_scale, speed_priority) of the :class:`LimitedVector`.
+    """
+    cap_up, cap_down = _speed_caps(q_arm, arm, margin_rad)
+    s_v = _arm_speed_scale(qdot_arm, cap_up, cap_down, J_tool_lin, arm, tool_speed_mps)
+    change = s_v * qdot_arm - qdot_prev
+    s_a = _accel_scale(change, arm[1], dt_s)
+    q2 = qdot_prev + s_a * change
+    if _arm_speed_scale(q2, cap_up, cap_down, J_tool_lin, arm, tool_speed_mps) >= 1.0:
+        out[:] = q2
+        return s_v, s_a, False
+    # The previous command breaks a speed-type cap here (the arm moved): between prev braked once and
+    # q2 — both within the acceleration limits — take the point nearest q2 that meets every cap.
+    braked = _stop_joints(qdot_prev, arm[1], dt_s)
+    lam = _largest_fraction(braked, q2 - braked, cap_up, cap_down, J_tool_lin, arm, tool_speed_mps)
+    if lam >= 0.0:
+        out[:] = braked + lam * (q2 - braked)
+        return s_v, s_a, False
+    s_p = _arm_speed_scale(braked, cap_up, cap_down, J_tool_lin, arm, tool_speed_mps)
+    out[:] = s_p * braked
+    return s_v, s_a, True
+
+
+def joint_speed_caps(q_arm: FloatArray, limits: LimitsParams,
+                     margin_rad: float) -> tuple[FloatArray, FloatArray]:
+    """Largest rates toward the upper (≥ 0) and lower (≤ 0) joint limits [rad/s].
+
+    Within ``margin_rad`` of a limit the speed toward it falls linearly to zero at the limit (the
+    cap of :class:`loadshare.ik.TaskPriorityIK`).
+
+    Raises:
+        InputError: ``q_arm`` is not a (6,) vector (its values are not checked).
+    """
+    q = np.asarray(q_arm, dtype=np.float64)
+    if q.shape != (6,):
+        raise InputError(f"q_arm has shape {q.shape}: must be (6,)")
+    return _speed_caps(q, _arm_limits(limits), float(margin_rad))
+
+
+def _tool_jacobian(J_tool: ArrayLike | None) -> FloatArray:
+    """The linear rows of a checked tool Jacobian (no rows: no tool-speed limit)."""
+    if J_tool is None:
+        return np.empty(_NO_TOOL)
+    J = np.asarray(J_tool, dtype=np.float64)
+    if J.ndim != 2 or J.shape[1] != 6 or J.shape[0] not in (3, 6) or not all_finite(J):
+        raise InputError(f"J_tool has shape {J.shape}: must be a finite (3, 6) or (6, 6) matrix")
+    return J[:3]
 
 
 def limit_joint_velocities(qdot_arm: ArrayLike, qdot_prev: ArrayLike, q_arm: ArrayLike, dt_s: float,
@@ -230,57 +396,15 @@ def limit_joint_velocities(qdot_arm: ArrayLike, qdot_prev: ArrayLike, q_arm: Arr
     Returns:
         The :class:`LimitedVector`.
     """
-    qd = _vec("qdot_arm", qdot_arm, 6)
-    prev = _vec("qdot_prev", qdot_prev, 6)
-    q = _vec("q_arm", q_arm, 6)
+    qd, _ = _floats("qdot_arm", qdot_arm, 6)
+    prev, _ = _floats("qdot_prev", qdot_prev, 6)
+    q, _ = _floats("q_arm", q_arm, 6)
     dt = _dt(dt_s)
-    J_lin = None
-    if J_tool is not None:
-        J = np.asarray(J_tool, dtype=np.float64)
-        if J.ndim != 2 or J.shape[1] != 6 or J.shape[0] not in (3, 6) or not all_finite(J):
-            raise InputError(f"J_tool has shape {J.shape}: must be a finite (3, 6) or (6, 6) matrix")
-        J_lin = J[:3]
-    cap_up, cap_down = joint_speed_caps(q, limits, margin_rad)
-    s_v = _arm_speed_scale(qd, cap_up, cap_down, J_lin, limits)
-    q1 = s_v * qd
-    change = q1 - prev
-    s_a = _accel_scale(change, limits.joint_accel_radps2, dt)
-    q2 = prev + s_a * change
-    if _arm_speed_scale(q2, cap_up, cap_down, J_lin, limits) >= 1.0:
-        return LimitedVector(q2, s_v, s_a, False)
-    # The previous command breaks a speed-type cap here (the arm moved): between prev braked once and
-    # q2 — both within the acceleration limits — take the point nearest q2 that meets every cap.
-    braked = controlled_stop_joints(prev, dt, limits)
-    lam = _largest_fraction(braked, q2 - braked, cap_up, cap_down, J_lin, limits)
-    if lam is not None:
-        return LimitedVector(braked + lam * (q2 - braked), s_v, s_a, False)
-    s_p = _arm_speed_scale(braked, cap_up, cap_down, J_lin, limits)
-    return LimitedVector(s_p * braked, s_v, s_a, True)
-
-
-def _largest_fraction(start: FloatArray, direction: FloatArray, cap_up: FloatArray,
-                      cap_down: FloatArray, J_lin: FloatArray | None,
-                      limits: LimitsParams) -> float | None:
-    """Largest λ ∈ [0, 1] with ``start + λ direction`` within every speed-type cap (None: not even 0)."""
-    speed = np.asarray(limits.joint_speed_radps)
-    upper = np.minimum(cap_up, speed)
-    lower = np.maximum(cap_down, -speed)
-    if np.any(start > upper + 1e-12) or np.any(start < lower - 1e-12):
-        return None
-    lam = 1.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        room = np.where(direction > 0.0, (upper - start) / direction,
-                        np.where(direction < 0.0, (lower - start) / direction, np.inf))
-    lam = min(lam, float(np.min(room, initial=1.0)))
-    if J_lin is not None:
-        # |J (start + λ d)|² ≤ V²: a λ² + b λ + c ≤ 0 with c ≤ 0 at a feasible start.
-        js, jd = J_lin @ start, J_lin @ direction
-        a, b, c = float(jd @ jd), 2.0 * float(js @ jd), float(js @ js) - limits.tool_speed_mps ** 2
-        if c > 1e-12:
-            return None
-        if a > 0.0:
-            lam = min(lam, (-b + math.sqrt(max(b * b - 4.0 * a * c, 0.0))) / (2.0 * a))
-    return max(lam, 0.0)
+    J_lin = _tool_jacobian(J_tool)
+    out = np.empty(6)
+    s_v, s_a, priority = _limit_arm(qd, prev, q, dt, J_lin, _arm_limits(limits),
+                                    limits.tool_speed_mps, float(margin_rad), out)
+    return LimitedVector(out, s_v, s_a, priority)
 
 
 def controlled_stop_joints(qdot_prev: ArrayLike, dt_s: float, limits: LimitsParams) -> FloatArray:
@@ -294,18 +418,23 @@ def controlled_stop_joints(qdot_prev: ArrayLike, dt_s: float, limits: LimitsPara
     Returns:
         (6,) ``qdot_prev · (1 − f)`` with the largest f ≤ 1 every joint acceleration limit allows.
     """
-    prev = _vec("qdot_prev", qdot_prev, 6)
-    f = _accel_scale(prev, limits.joint_accel_radps2, _dt(dt_s))
-    return prev * (0.0 if f >= 1.0 - _STOP_ROUNDING else 1.0 - f)
+    prev, _ = _floats("qdot_prev", qdot_prev, 6)
+    return _stop_joints(prev, np.array(limits.joint_accel_radps2), _dt(dt_s))
 
 
 def joint_targets(q_arm: ArrayLike, qdot_arm: ArrayLike, dt_s: float,
                   limits: LimitsParams) -> FloatArray:
     """Joint position targets ``q + dt q̇`` clipped to the joint range [rad]."""
-    q = _vec("q_arm", q_arm, 6)
-    qd = _vec("qdot_arm", qdot_arm, 6)
-    return np.clip(q + _dt(dt_s) * qd, np.asarray(limits.joint_lower_rad),
-                   np.asarray(limits.joint_upper_rad))
+    _, q = _floats("q_arm", q_arm, 6)
+    _, qd = _floats("qdot_arm", qdot_arm, 6)
+    dt = _dt(dt_s)
+    targets = []
+    for p, v, lower, upper in zip(q, qd, limits.joint_lower_rad, limits.joint_upper_rad,
+                                  strict=True):
+        t = p + dt * v
+        t = t if t > lower else lower  # numpy.clip's order, signed zeros included
+        targets.append(t if t < upper else upper)
+    return np.array(targets)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -326,14 +455,18 @@ class BoundedOffset:
     active: bool
 
 
-def _bound_ball(x: FloatArray, v: FloatArray, radius: float) -> tuple[FloatArray, FloatArray, bool]:
-    r = float(np.linalg.norm(x))
-    if r < radius:
-        return x, v, False
+def _norm(x: FloatArray) -> float:
+    """|x| as numpy.linalg.norm computes it (the square root of the BLAS dot product)."""
+    return math.sqrt(x.dot(x))
+
+
+def _bound_ball(x: FloatArray, v: FloatArray, radius: float) -> tuple[FloatArray, FloatArray]:
+    """x projected onto the ball of ``radius`` and v without its outward part (x on or beyond it)."""
+    r = _norm(x)
     direction = x / r
-    outward = float(v @ direction)
+    outward = float(v.dot(direction))
     v_out = v - outward * direction if outward > 0.0 else v
-    return x * (radius / r), v_out, True
+    return x * (radius / r), v_out
 
 
 def bound_ee_offset(x_error: ArrayLike, twist_ee_rel: ArrayLike, max_offset_m: float,
@@ -352,11 +485,18 @@ def bound_ee_offset(x_error: ArrayLike, twist_ee_rel: ArrayLike, max_offset_m: f
     Returns:
         The :class:`BoundedOffset`.
     """
-    x = _vec("x_error", x_error, 6)
-    v = _vec("twist_ee_rel", twist_ee_rel, 6)
-    p, vp, a1 = _bound_ball(x[:3], v[:3], max_offset_m)
-    r, vr, a2 = _bound_ball(x[3:], v[3:], max_angle_rad)
-    return BoundedOffset(np.concatenate([p, r]), np.concatenate([vp, vr]), a1 or a2)
+    x, _ = _floats("x_error", x_error, 6)
+    v, _ = _floats("twist_ee_rel", twist_ee_rel, 6)
+    p, r = x[:3], x[3:]
+    p_inside, r_inside = _norm(p) < max_offset_m, _norm(r) < max_angle_rad
+    if p_inside and r_inside:
+        return BoundedOffset(x.copy(), v.copy(), False)
+    vp, vr = v[:3], v[3:]
+    if not p_inside:
+        p, vp = _bound_ball(p, vp, max_offset_m)
+    if not r_inside:
+        r, vr = _bound_ball(r, vr, max_angle_rad)
+    return BoundedOffset(np.concatenate([p, r]), np.concatenate([vp, vr]), True)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -382,6 +522,9 @@ class LimitedCommand:
 class CommandLimiter:
     """Remembers the previous command and limits the next one against it (or stops from it).
 
+    The previous command is the limiter's own output, kept unchecked: the base twist as Python
+    floats, the joint rates as the array the compiled arm limits take.
+
     Args:
         limits: Ridgeback and UR10 limits.
         margin_rad: joint position margin of the speed caps [rad].
@@ -390,22 +533,30 @@ class CommandLimiter:
     def __init__(self, limits: LimitsParams, margin_rad: float = IKParams.limit_margin_rad) -> None:
         self.limits = limits
         self.margin_rad = float(margin_rad)
-        self._twist = np.zeros(3)
+        self._twist: list[float] = [0.0] * 3
         self._qdot = np.zeros(6)
+        self._arm_of = limits
+        self._arm = _arm_limits(limits)
 
     @property
     def previous_twist(self) -> FloatArray:
         """(3,) the last base command (zero at start) [m/s, m/s, rad/s]."""
-        return self._twist.copy()
+        return np.array(self._twist)
 
     @property
     def previous_joint_velocities(self) -> FloatArray:
         """(6,) the last arm command (zero at start) [rad/s]."""
         return self._qdot.copy()
 
+    def _arm_limits(self) -> FloatArray:
+        """:func:`_arm_limits` of :attr:`limits`, rebuilt only when the limits were replaced."""
+        if self.limits is not self._arm_of:
+            self._arm_of, self._arm = self.limits, _arm_limits(self.limits)
+        return self._arm
+
     def reset(self, twist_base: ArrayLike | None = None, joint_velocities: ArrayLike | None = None) -> None:
         """Set the previous command (default: at rest)."""
-        self._twist = np.zeros(3) if twist_base is None else _vec("twist_base", twist_base, 3).copy()
+        self._twist = [0.0] * 3 if twist_base is None else _floats("twist_base", twist_base, 3)[1]
         self._qdot = (np.zeros(6) if joint_velocities is None
                       else _vec("joint_velocities", joint_velocities, 6).copy())
 
@@ -423,15 +574,23 @@ class CommandLimiter:
         Returns:
             The :class:`LimitedCommand`.
         """
-        base = limit_base_twist(twist_base, self._twist, dt_s, self.limits)
-        arm = limit_joint_velocities(joint_velocities, self._qdot, q_arm, dt_s, self.limits, J_tool,
-                                     self.margin_rad)
-        self._twist = base.value.copy()
-        self._qdot = arm.value.copy()
-        return LimitedCommand(base.value, arm.value, base, arm)
+        _, u = _floats("twist_base", twist_base, 3)
+        dt = _dt(dt_s)
+        qd, _ = _floats("qdot_arm", joint_velocities, 6)
+        q, _ = _floats("q_arm", q_arm, 6)
+        J_lin = _tool_jacobian(J_tool)
+        base = _limit_base(u, self._twist, dt, self.limits)
+        qdot = np.empty(6)
+        s_v, s_a, priority = _limit_arm(qd, self._qdot, q, dt, J_lin, self._arm_limits(),
+                                        self.limits.tool_speed_mps, self.margin_rad, qdot)
+        arm = LimitedVector(qdot, s_v, s_a, priority)
+        self._twist = base.value.tolist()
+        self._qdot = qdot.copy()
+        return LimitedCommand(base.value, qdot, base, arm)
 
     def stop(self, dt_s: float) -> LimitedCommand:
         """One controlled-stop step from the previous command (decelerate at the limits, then hold)."""
-        self._twist = controlled_stop_twist(self._twist, dt_s, self.limits)
-        self._qdot = controlled_stop_joints(self._qdot, dt_s, self.limits)
-        return LimitedCommand(self._twist.copy(), self._qdot.copy())
+        dt = _dt(dt_s)
+        self._twist = _stop_twist(self._twist, dt, self.limits)
+        self._qdot = _stop_joints(self._qdot, self._arm_limits()[1], dt)
+        return LimitedCommand(np.array(self._twist), self._qdot.copy())
