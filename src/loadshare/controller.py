@@ -408,9 +408,9 @@ class Controller:
                 self.field_model.ingest_scan(
                     scan, pose_odom, self._laser_pose_base[name], T_board_end, board_pose
                 )
-        for (name, _), (scan, pose_laser) in zip(fresh, observations, strict=True):
-            self._scan_points_odom[name] = _scan_points_odom(scan, pose_laser)
-        if self.safety_filter is not None:  # only the filter reads them
+        if self.safety_filter is not None:  # only the filter reads the scans' points
+            for (name, _), (scan, pose_laser) in zip(fresh, observations, strict=True):
+                self._scan_points_odom[name] = _scan_points_odom(scan, pose_laser)
             self._gather_filter_points()
         for name, scan in fresh:
             if name == "scan":

@@ -384,6 +384,15 @@ class Costmap:
             self._published.flags.writeable = False
         return self._published
 
+    def published_block(self, i0: int, j0: int, width: int, height: int) -> NDArray[np.int8]:
+        """``published[j0:j0+height, i0:i0+width]``, translating only those cells (per-step reads)."""
+        return self._translation[self._master[j0:j0 + height, i0:i0 + width]]
+
+    @property
+    def origin_xy_m(self) -> tuple[float, float]:
+        """[m] odom coordinates of the corner of cell (0, 0), as floats (see :attr:`origin_m`)."""
+        return self._origin_xy
+
     @property
     def obstacle_layer(self) -> NDArray[np.uint8]:
         """(size_y, size_x) the obstacle layer's own grid (0 free, 254 lethal), read-only."""

@@ -50,14 +50,14 @@ def cost_gradient_odom(costmap: Costmap, xy_odom: ArrayLike) -> NDArray[np.float
     if not (math.isfinite(x) and math.isfinite(y)):
         return None
     res = costmap.resolution_m
-    origin = costmap.origin_m
-    fx, fy = (x - origin[0]) / res - 0.5, (y - origin[1]) / res - 0.5  # in cell-centre units
+    origin_x, origin_y = costmap.origin_xy_m
+    fx, fy = (x - origin_x) / res - 0.5, (y - origin_y) / res - 0.5  # in cell-centre units
     i0, j0 = math.floor(fx), math.floor(fy)
     size_x, size_y = costmap.size_cells
     if i0 < 1 or j0 < 1 or i0 + 2 > size_x - 1 or j0 + 2 > size_y - 1:
         return None
     # rows j0−1 … j0+2, columns i0−1 … i0+2, as Python ints (a 4 × 4 block: numpy costs more here)
-    b = costmap.published[j0 - 1:j0 + 3, i0 - 1:i0 + 3].tolist()
+    b = costmap.published_block(i0 - 1, j0 - 1, 4, 4).tolist()
     if min(min(row) for row in b) < 0:
         return None
     tx, ty = fx - i0, fy - j0
