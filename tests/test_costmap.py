@@ -872,3 +872,15 @@ def test_malformed_inputs_are_rejected_with_the_field_name() -> None:
         cm.update_from_scan(make_scan(np.ones(5)), (0.0, np.inf, 0.0), (0.0, 0.0, 0.0))
     with pytest.raises(InputError, match="sensor origin"):
         cm.update_from_points((0.0, 0.0, 0.0), [(1.0, 0.0)], (0.0,))
+
+
+def test_a_published_block_equals_the_same_slice_of_the_published_grid() -> None:
+    rng = np.random.default_rng(5)
+    cm = Costmap(CostmapParams())
+    hits = rng.uniform(-1.4, 1.4, size=(200, 2))
+    cm.update_from_points([0.0, 0.0, 0.0], hits, [0.3, 0.0])
+    size_x, size_y = cm.size_cells
+    for _ in range(50):
+        i0, j0 = int(rng.integers(0, size_x - 4)), int(rng.integers(0, size_y - 4))
+        np.testing.assert_array_equal(cm.published_block(i0, j0, 4, 4), cm.published[j0:j0 + 4, i0:i0 + 4])
+    assert cm.origin_xy_m == tuple(cm.origin_m.tolist())
