@@ -331,8 +331,9 @@ class LeaderHuman:
         self._next = 0
         self._hand_z = float(board_end_odom[2])
 
-    def _walk(self, distance_m: float) -> None:
-        px, py = float(self._pos[0]), float(self._pos[1])
+    def _walk(self, distance_m: float) -> tuple[float, float]:
+        """Walk ``distance_m`` along the waypoints; the new position (also kept in ``_pos``)."""
+        px, py = self._pos.tolist()
         while distance_m > 0.0 and self._next < len(self._path):
             wx, wy = self._waypoints[self._next]
             gx, gy = wx - px, wy - py
@@ -346,6 +347,7 @@ class LeaderHuman:
                 px, py = px + gx * f, py + gy * f
                 distance_m = 0.0
         self._pos = np.array([px, py])
+        return px, py
 
     def update(
         self,
@@ -358,8 +360,8 @@ class LeaderHuman:
     ) -> HandState:
         """Hand force from the current stretch, then one step of walking (plain floats: per step)."""
         sp = self.spec
-        ex, ey = float(board_end_odom[0]), float(board_end_odom[1])
-        px, py = float(self._pos[0]), float(self._pos[1])
+        ex, ey, _ = board_end_odom.tolist()
+        px, py = self._pos.tolist()
         ux, uy = px - ex, py - ey
         n = math.hypot(ux, uy)
         if n > 1e-9:
@@ -368,18 +370,16 @@ class LeaderHuman:
             ux, uy = (float(v) for v in _unit_xy(board_axis_odom, np.array([1.0, 0.0])))
         hx, hy = px - sp.reach_m * ux, py - sp.reach_m * uy
         stretch_m = (hx - ex) * ux + (hy - ey) * uy
-        fx = sp.stiffness_npm * (hx - ex) + sp.damping_nspm * (
-            float(self._vel[0]) - float(board_end_velocity_odom[0])
-        )
-        fy = sp.stiffness_npm * (hy - ey) + sp.damping_nspm * (
-            float(self._vel[1]) - float(board_end_velocity_odom[1])
-        )
+        wx, wy = self._vel.tolist()
+        bvx, bvy, _ = board_end_velocity_odom.tolist()
+        fx = sp.stiffness_npm * (hx - ex) + sp.damping_nspm * (wx - bvx)
+        fy = sp.stiffness_npm * (hy - ey) + sp.damping_nspm * (wy - bvy)
         f = math.sqrt(fx * fx + fy * fy)
         if f > sp.force_limit_n:
             fx, fy = fx * (sp.force_limit_n / f), fy * (sp.force_limit_n / f)
-        support = self._support
+        sx, sy, sz = self._support.tolist()
         state = HandState(
-            force_odom=np.array([fx + support[0], fy + support[1], support[2]]),
+            force_odom=np.array([fx + sx, fy + sy, sz]),
             torque_odom=np.zeros(3),
             effort_force_odom=np.array([fx, fy, 0.0]),
             hand_position_odom=np.array([hx, hy, self._hand_z]),
@@ -391,8 +391,8 @@ class LeaderHuman:
             if t_s < sp.start_delay_s
             else sp.speed_mps * min(max(1.0 - stretch_m / sp.lag_threshold_m, 0.0), 1.0)
         )
-        self._walk(speed * dt_s)
-        self._vel = np.array([(float(self._pos[0]) - px) / dt_s, (float(self._pos[1]) - py) / dt_s])
+        nx, ny = self._walk(speed * dt_s)
+        self._vel = np.array([(nx - px) / dt_s, (ny - py) / dt_s])
         return state
 
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
@@ -88,25 +89,77 @@ class Result:
         return {"recording": rec, "metrics": met}
 
 
-def _twists(sim: Simulator) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Grasp twists (absolute, relative to the base; base axes), grasp position, board_end
-    position and velocity (odom) — in plain floats: this runs every control step."""
-    yaw = float(sim.data.qpos[sim.sim.base_qpos[2]])
-    c, s = math.cos(yaw), math.sin(yaw)
-    bx, by = (float(v) for v in sim.data.qpos[sim.sim.base_qpos[:2]])
-    vbx, vby, wz = (float(v) for v in sim.data.qvel[sim.sim.base_dof])
-    p_grasp, _ = sim.body_pose("grasp")
-    vx, vy, vz, ax, ay, az = (float(v) for v in sim.body_velocity_odom("grasp"))
-    rx, ry = float(p_grasp[0]) - bx, float(p_grasp[1]) - by
-    # relative velocity: v_grasp − v_base − ω × r, with ω = (0, 0, wz), r = p_grasp − p_base (z = 0)
-    ux, uy, uz = vx - vbx + wz * ry, vy - vby - wz * rx, vz
-    tw_abs = np.array([c * vx + s * vy, -s * vx + c * vy, vz, c * ax + s * ay, -s * ax + c * ay, az])
-    tw_rel = np.array(
-        [c * ux + s * uy, -s * ux + c * uy, uz, c * ax + s * ay, -s * ax + c * ay, az - wz]
-    )
-    p_end, _ = sim.body_pose("board_end")
-    v_end = sim.body_velocity_odom("board_end")[:3]
-    return tw_abs, tw_rel, p_grasp, p_end, v_end
+class _GraspState:
+    """The grasp and board-end state the recording keeps, read straight from the MuJoCo data."""
+
+    def __init__(self, sim: Simulator) -> None:
+        s = sim.sim
+        self._model, self._data = sim.model, sim.data
+        self._base_qpos, self._base_dof = s.base_qpos, s.base_dof
+        self._i_grasp, self._i_end = int(s.body["grasp"]), int(s.body["board_end"])
+        self._vel6 = np.zeros(6)  # MuJoCo's (angular, linear) object velocity
+
+    def _velocity_odom(self, body_id: int) -> list[float]:
+        """(vx, vy, vz, ωx, ωy, ωz) of a body's origin in ``odom`` axes."""
+        mujoco.mj_objectVelocity(
+            self._model, self._data, mujoco.mjtObj.mjOBJ_BODY, body_id, self._vel6, 0
+        )
+        wx, wy, wz, vx, vy, vz = self._vel6.tolist()
+        return [vx, vy, vz, wx, wy, wz]
+
+    def twists(self) -> tuple[list[float], list[float], FloatArray, FloatArray, list[float]]:
+        """Grasp twists (absolute, relative to the base; base axes), grasp position, board_end
+        position and velocity (odom) — in plain floats: this runs every control step."""
+        d = self._data
+        bx, by, yaw = d.qpos[self._base_qpos].tolist()
+        c, s = math.cos(yaw), math.sin(yaw)
+        vbx, vby, wz = d.qvel[self._base_dof].tolist()
+        p_grasp = d.xpos[self._i_grasp].copy()
+        vx, vy, vz, ax, ay, az = self._velocity_odom(self._i_grasp)
+        gx, gy, _ = p_grasp.tolist()
+        rx, ry = gx - bx, gy - by
+        # relative velocity: v_grasp − v_base − ω × r, with ω = (0, 0, wz), r = p_grasp − p_base
+        # (z = 0)
+        ux, uy, uz = vx - vbx + wz * ry, vy - vby - wz * rx, vz
+        tw_abs = [c * vx + s * vy, -s * vx + c * vy, vz, c * ax + s * ay, -s * ax + c * ay, az]
+        tw_rel = [c * ux + s * uy, -s * ux + c * uy, uz, c * ax + s * ay, -s * ax + c * ay, az - wz]
+        p_end = d.xpos[self._i_end].copy()
+        v_end = self._velocity_odom(self._i_end)[:3]
+        return tw_abs, tw_rel, p_grasp, p_end, v_end
+
+
+# The per-step rows of the recording, in the order the loop fills them (see ``run_scenario``).
+_ROW_KEYS = (
+    "t_s",
+    "base_pose_odom",
+    "base_twist_base",
+    "base_twist_cmd",
+    "joint_positions_rad",
+    "joint_velocities_radps",
+    "joint_targets_rad",
+    "joint_velocity_cmd_radps",
+    "grasp_position_odom",
+    "grasp_twist_base",
+    "grasp_twist_rel_base",
+    "board_end_position_odom",
+    "board_end_velocity_odom",
+    "wrench_ft",
+    "wrench_ext",
+    "wrench_obs",
+    "twist_base_virtual",
+    "twist_ee_virtual",
+    "x_error",
+    "safety_scale",
+    "human_force_odom",
+    "human_total_force_odom",
+    "human_torque_odom",
+    "human_hand_position_odom",
+    "human_body_position_odom",
+    "clearance_base_m",
+    "clearance_board_m",
+    "clearance_m",
+    "control_step_us",
+)
 
 
 def _laser_pose_base(sim: Simulator, body_id: int) -> list[float]:
@@ -243,6 +296,17 @@ def run_scenario(
     rear_ranges: list[NDArray[np.float32]] = []
     rear_pose: list[FloatArray] = []
     a = rec.a
+    rows = tuple(a[key] for key in _ROW_KEYS)
+    twists_limited, contact_count, contact_onsets = (
+        a["base_twist_limited"],
+        a["contact_count"],
+        a["contact_onsets"],
+    )
+    obstacles = sim.obstacles
+    obstacle_positions = a["obstacle_positions_odom"]
+    if not obstacles.any_moving:  # the same centres in every row
+        obstacle_positions[:] = obstacles.positions_m(0.0)
+    grasp = _GraspState(sim)
     t_controller = 0.0
     t_sim = 0.0
     last_t: float | None = None
@@ -263,40 +327,45 @@ def run_scenario(
                 cmd.twist_base, cmd.joint_positions_target_rad, cmd.joint_velocities_radps
             )
             q, qd = sim.arm_state()
-            tw_abs, tw_rel, p_grasp, p_end, v_end = _twists(sim)
+            tw_abs, tw_rel, p_grasp, p_end, v_end = grasp.twists()
             cb, cbo = sim.clearances_m()
             hand = sim.hand
-            a["t_s"][k] = inputs.t_s
-            a["base_pose_odom"][k] = sim.base_pose_odom()
-            a["base_twist_base"][k] = sim.base_twist_base()
-            a["base_twist_cmd"][k] = cmd.twist_base
-            a["joint_positions_rad"][k] = q
-            a["joint_velocities_radps"][k] = qd
-            a["joint_targets_rad"][k] = cmd.joint_positions_target_rad
-            a["joint_velocity_cmd_radps"][k] = cmd.joint_velocities_radps
-            a["grasp_position_odom"][k] = p_grasp
-            a["grasp_twist_base"][k] = tw_abs
-            a["grasp_twist_rel_base"][k] = tw_rel
-            a["board_end_position_odom"][k] = p_end
-            a["board_end_velocity_odom"][k] = v_end
-            a["wrench_ft"][k] = inputs.wrench.wrench_ft
             sig = cmd.signals
-            a["wrench_ext"][k] = sig.wrench_ext
-            a["wrench_obs"][k] = sig.wrench_obs
-            a["twist_base_virtual"][k] = sig.twist_base_virtual
-            a["twist_ee_virtual"][k] = sig.twist_ee_virtual
-            a["x_error"][k] = sig.x_error
-            a["safety_scale"][k] = sig.safety_scale
-            a["human_force_odom"][k] = hand.effort_force_odom
-            a["human_total_force_odom"][k] = hand.force_odom
-            a["human_torque_odom"][k] = hand.torque_odom
-            a["human_hand_position_odom"][k] = hand.hand_position_odom
-            a["human_body_position_odom"][k] = hand.body_position_odom
-            a["clearance_base_m"][k] = cb
-            a["clearance_board_m"][k] = cbo
-            a["clearance_m"][k] = min(cb, cbo)
-            a["obstacle_positions_odom"][k] = sim.obstacles.positions_m(inputs.t_s)
-            a["control_step_us"][k] = (t1 - t0) * 1e-3
+            row = (  # in _ROW_KEYS order
+                inputs.t_s,
+                sim.base_pose_odom(),
+                sim.base_twist_base(),
+                cmd.twist_base,
+                q,
+                qd,
+                cmd.joint_positions_target_rad,
+                cmd.joint_velocities_radps,
+                p_grasp,
+                tw_abs,
+                tw_rel,
+                p_end,
+                v_end,
+                inputs.wrench.wrench_ft,
+                sig.wrench_ext,
+                sig.wrench_obs,
+                sig.twist_base_virtual,
+                sig.twist_ee_virtual,
+                sig.x_error,
+                sig.safety_scale,
+                hand.effort_force_odom,
+                hand.force_odom,
+                hand.torque_odom,
+                hand.hand_position_odom,
+                hand.body_position_odom,
+                cb,
+                cbo,
+                min(cb, cbo),
+                (t1 - t0) * 1e-3,
+            )
+            for array, value in zip(rows, row, strict=True):
+                array[k] = value
+            if obstacles.any_moving:
+                obstacle_positions[k] = obstacles.positions_m(inputs.t_s)
             rec.status.append(cmd.status.code.value)
             rec.status_detail.append(str(cmd.status))
             if record_scans and inputs.scan is not None:
@@ -310,10 +379,10 @@ def run_scenario(
             t2 = time.perf_counter_ns()
             report = sim.step()
             t_sim += (time.perf_counter_ns() - t2) * 1e-9
-            a["base_twist_limited"][k] = sim.limited_base_command
-            a["contact_count"][k] = report.max_count
-            a["contact_onsets"][k] = report.onsets
-            rec.contact_pairs.append(";".join(sorted(report.pairs)))
+            twists_limited[k] = sim.limited_base_command
+            contact_count[k] = report.max_count
+            contact_onsets[k] = report.onsets
+            rec.contact_pairs.append(";".join(sorted(report.pairs)) if report.pairs else "")
             rec.n = k + 1
             if progress is not None and (k + 1) % every == 0:
                 progress(float((k + 1) * dt), float(n_ticks * dt))

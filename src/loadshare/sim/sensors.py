@@ -229,13 +229,15 @@ class SensorChannel(Generic[M]):
 
     def poll(self, t_now_s: float) -> bool:
         """Deliver every sample due by ``t_now_s``; True when at least one arrived."""
-        if not self._queue:
+        queue = self._queue
+        if not queue:
             return False
-        due = [q for q in self._queue if q[0] <= t_now_s + 1e-12]
+        limit = t_now_s + 1e-12
+        due = [q for q in queue if q[0] <= limit]
         if not due:
             return False
-        self._queue = [q for q in self._queue if q[0] > t_now_s + 1e-12]
-        self.latest = max(due, key=lambda q: (q[0], q[1]))[2]
+        self._queue = [q for q in queue if q[0] > limit] if len(due) < len(queue) else []
+        self.latest = due[0][2] if len(due) == 1 else max(due, key=lambda q: (q[0], q[1]))[2]
         return True
 
 

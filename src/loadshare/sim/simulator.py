@@ -36,8 +36,10 @@ Conventions and choices:
 
 from __future__ import annotations
 
+import functools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import mujoco
@@ -60,6 +62,7 @@ from loadshare.sim.sensors import Lidar, SensorChannel, ft_noise_sigma
 from loadshare.sim.world import ObstacleSet
 
 FloatArray = NDArray[np.float64]
+Message = WrenchInput | ScanInput | OdometryInput | JointStateInput
 ARM_COMMANDS = ("velocity", "position")
 CLEARANCE_CUTOFF_M = 10.0  # clearances beyond this are reported as this value
 
@@ -82,6 +85,22 @@ class ContactReport:
 def _rot2(yaw: float) -> FloatArray:
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s], [s, c]])
+
+
+def _index(addresses: NDArray[np.int64]) -> slice | NDArray[np.int64]:
+    """The same elements as ``addresses`` as a slice when they are evenly spaced (a view, and a
+    cheaper index than a list of addresses), else the addresses themselves."""
+    a = [int(v) for v in addresses]
+    if len(a) < 2:
+        return addresses
+    step = a[1] - a[0]
+    if step <= 0 or any(b - c != step for b, c in zip(a[1:], a[:-1], strict=True)):
+        return addresses
+    return slice(a[0], a[-1] + 1, step)
+
+
+def _all_finite(values: list[float]) -> bool:
+    return all(map(math.isfinite, values))
 
 
 class Simulator:
@@ -182,6 +201,45 @@ class Simulator:
         self._robot_geom_set = frozenset(int(g) for g in self.sim.robot_geoms)
         self._obstacle_geom_set = frozenset(int(g) for g in self.obstacles.geom_ids)
         self._vel6 = np.zeros(6)
+        # Per-step and per-sample addresses, resolved once (plain ints and slices).
+        self._i_board_end = int(sm.body["board_end"])
+        self._ix_base_qpos = _index(sm.base_qpos)
+        self._ix_base_dof = _index(sm.base_dof)
+        self._ix_arm_qpos = _index(sm.arm_qpos)
+        self._ix_arm_dof = _index(sm.arm_dof)
+        self._ix_int_arm = _index(sm.int_arm)
+        self._ix_vel_arm = _index(sm.vel_arm)
+        self._ix_act_arm = _index(self._actadr_arm)
+        self._windup_adr = tuple(
+            (int(a), int(q)) for a, q in zip(self._actadr_base, sm.base_qpos, strict=True)
+        )
+        self._neg_joint_speed = -self._joint_speed
+        f, t = int(sm.ft_force_adr), int(sm.ft_torque_adr)
+        self._ix_ft = _index(np.array([f, f + 1, f + 2, t, t + 1, t + 2], dtype=np.int64))
+        self._clearance_pairs = tuple(
+            tuple((int(g), int(o)) for g in geoms for o in self.obstacles.geom_ids)
+            for geoms in (sm.base_geoms, sm.board_geoms)
+        )
+        # (name, channel, period, stamped one step back, sampler) of each sensor, in sampling order.
+        samplers: dict[str, Callable[[float], Message]] = {
+            "wrench": self._sample_wrench,
+            "scan": functools.partial(self._sample_scan, self.lidar),
+            "odometry": self._sample_odometry,
+            "joints": self._sample_joints,
+        }
+        if self.rear_lidar is not None:
+            samplers["rear_scan"] = functools.partial(self._sample_scan, self.rear_lidar)
+        self._samplers = samplers
+        self._due_list = tuple(
+            (
+                name,
+                channel,
+                self._periods[name],
+                name in ("wrench", "scan", "rear_scan"),
+                samplers[name],
+            )
+            for name, channel in self._channel_list
+        )
         self.tare_wrench_ft = np.zeros(6)
         self.tare_arm_positions_rad = self.q_arm0.copy()
         self._reset(settle_s, tare_s)
@@ -237,18 +295,20 @@ class Simulator:
     # ------------------------------------------------------------------------------------------
     def base_pose_odom(self) -> FloatArray:
         """(3,) true (x, y, yaw) of ``base_link`` in ``odom``."""
-        return self.data.qpos[self.sim.base_qpos].copy()
+        return self.data.qpos[self._ix_base_qpos].copy()
 
     def base_twist_base(self) -> FloatArray:
         """(3,) true (vx, vy, ωz) of ``base_link`` in ``base_link`` axes."""
-        yaw = float(self.data.qpos[self.sim.base_qpos[2]])
-        v = self.data.qvel[self.sim.base_dof]
+        yaw = float(self.data.qpos[self._base_idx[9]])
+        v = self.data.qvel[self._ix_base_dof]
+        # numpy's 2×2 product (not plain floats): its rounding is the recorded one.
         vb = _rot2(yaw).T @ v[:2]
         return np.array([vb[0], vb[1], v[2]])
 
     def arm_state(self) -> tuple[FloatArray, FloatArray]:
         """True arm joint positions [rad] and velocities [rad/s], (6,) each."""
-        return self.data.qpos[self.sim.arm_qpos].copy(), self.data.qvel[self.sim.arm_dof].copy()
+        d = self.data
+        return d.qpos[self._ix_arm_qpos].copy(), d.qvel[self._ix_arm_dof].copy()
 
     def body_velocity_odom(self, body: str) -> FloatArray:
         """(6,) (linear, angular) velocity of a body's origin in ``odom`` axes."""
@@ -265,14 +325,12 @@ class Simulator:
     def clearances_m(self) -> tuple[float, float]:
         """Smallest distances [m] of the chassis and of the board to any obstacle (< 0: overlap)."""
         m, d = self.model, self.data
+        distance = mujoco.mj_geomDistance
         out = []
-        for geoms in (self.sim.base_geoms, self.sim.board_geoms):
+        for pairs in self._clearance_pairs:
             best = CLEARANCE_CUTOFF_M
-            for g in geoms:
-                for o in self.obstacles.geom_ids:
-                    best = min(
-                        best, mujoco.mj_geomDistance(m, d, int(g), int(o), CLEARANCE_CUTOFF_M, None)
-                    )
+            for g, o in pairs:
+                best = min(best, distance(m, d, g, o, CLEARANCE_CUTOFF_M, None))
             out.append(float(best))
         return out[0], out[1]
 
@@ -283,7 +341,7 @@ class Simulator:
         """Take one cycle's commands (non-finite commands are treated as a stop and a hold)."""
         lim = self.limits
         cmd = np.asarray(twist_base, dtype=float)
-        if cmd.shape != (3,) or not np.isfinite(cmd).all():
+        if cmd.shape != (3,) or not _all_finite(cmd.tolist()):
             cmd = np.zeros(3)
         speed = math.hypot(cmd[0], cmd[1])
         if speed > lim.base_speed_mps:
@@ -292,9 +350,9 @@ class Simulator:
         self._cmd_base = cmd
         q = np.asarray(q_target_rad, dtype=float)
         qd = np.asarray(qd_target_radps, dtype=float)
-        if q.shape == (6,) and np.isfinite(q).all():
+        if q.shape == (6,) and _all_finite(q.tolist()):
             self._q_target = q.copy()
-        self._qd_cmd = qd.copy() if qd.shape == (6,) and np.isfinite(qd).all() else np.zeros(6)
+        self._qd_cmd = qd.copy() if qd.shape == (6,) and _all_finite(qd.tolist()) else np.zeros(6)
 
     @property
     def limited_base_command(self) -> FloatArray:
@@ -303,49 +361,60 @@ class Simulator:
 
     def _apply_human(self) -> None:
         s, d = self.sim, self.data
-        i = s.body["board_end"]
+        i = self._i_board_end
         p_end = d.xpos[i]
         R_end = d.xmat[i].reshape(3, 3)
-        v_end = self.body_velocity_odom("board_end")[:3]
-        yaw = float(d.qpos[s.base_qpos[2]])
-        self.hand = self.human.update(self.t_s, self.control_dt_s, p_end, v_end, R_end[:, 0], yaw)
+        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_BODY, i, self._vel6, 0)
+        v_end = self._vel6[3:].copy()
+        yaw = float(d.qpos[self._base_idx[9]])
+        hand = self.human.update(self.t_s, self.control_dt_s, p_end, v_end, R_end[:, 0], yaw)
+        self.hand = hand
         # xfrc_applied acts at the body's inertial frame origin (xipos), which MuJoCo places away
         # from the origin of a massless link: carry the force's moment to that point.
-        fx, fy, fz = (float(v) for v in self.hand.force_odom)
-        rx, ry, rz = (float(a - b) for a, b in zip(p_end, d.xipos[i], strict=True))
-        tx, ty, tz = (float(v) for v in self.hand.torque_odom)
+        fx, fy, fz = hand.force_odom.tolist()
+        ex, ey, ez = p_end.tolist()
+        ix, iy, iz = d.xipos[i].tolist()
+        rx, ry, rz = ex - ix, ey - iy, ez - iz
+        tx, ty, tz = hand.torque_odom.tolist()
         d.xfrc_applied[i] = (
-            fx, fy, fz,
-            tx + (ry * fz - rz * fy), ty + (rz * fx - rx * fz), tz + (rx * fy - ry * fx),
+            fx,
+            fy,
+            fz,
+            tx + (ry * fz - rz * fy),
+            ty + (rz * fx - rx * fz),
+            tz + (rx * fy - ry * fx),
         )
-        b = self.hand.body_position_odom
+        b = hand.body_position_odom
         d.mocap_pos[s.mocap_human] = (b[0], b[1], 0.0)
-        half = 0.5 * self.hand.body_yaw_rad
+        half = 0.5 * hand.body_yaw_rad
         d.mocap_quat[s.mocap_human] = (math.cos(half), 0.0, 0.0, math.sin(half))
-        d.mocap_pos[s.mocap_hand] = self.hand.hand_position_odom
+        d.mocap_pos[s.mocap_hand] = hand.hand_position_odom
 
     def _advance(self, *, sample: bool, report: ContactReport | None = None) -> None:
-        m, d, s = self.model, self.data, self.sim
+        m, d = self.model, self.data
         h = m.opt.timestep
         windup = self.servo.base_windup_limit
-        q_base = d.qpos[s.base_qpos]
-        d.act[self._actadr_base] = np.clip(
-            d.act[self._actadr_base], q_base - windup, q_base + windup
-        )
+        act, qpos = d.act, d.qpos
+        for a, q in self._windup_adr:
+            qb = float(qpos[q])
+            act[a] = min(max(float(act[a]), qb - windup), qb + windup)
         if self.arm_command == "velocity":
-            rate = np.clip(self._qd_cmd, -self._joint_speed, self._joint_speed)
+            rate = np.clip(self._qd_cmd, self._neg_joint_speed, self._joint_speed)
         else:
             # Linear interpolation from the current reference to the target over the period, at most
             # at the UR10 joint speed limits (as the driver's trajectory interpolator).
-            q_ref = d.act[self._actadr_arm]
+            q_ref = act[self._ix_act_arm]
             rate = np.clip(
-                (self._q_target - q_ref) / self.control_dt_s, -self._joint_speed, self._joint_speed
+                (self._q_target - q_ref) / self.control_dt_s,
+                self._neg_joint_speed,
+                self._joint_speed,
             )
-        d.ctrl[s.int_arm] = rate
-        d.ctrl[s.vel_arm] = rate
-        d.qfrc_applied[s.arm_dof] = d.qfrc_bias[s.arm_dof]
+        ctrl, qfrc = d.ctrl, d.qfrc_applied
+        ctrl[self._ix_int_arm] = rate
+        ctrl[self._ix_vel_arm] = rate
+        arm_dof = self._ix_arm_dof
+        qfrc[arm_dof] = d.qfrc_bias[arm_dof]
         # The per-step loop runs n_sub times per control period: plain floats, no numpy scalars.
-        ctrl, qfrc, qpos = d.ctrl, d.qfrc_applied, d.qpos
         ix, iy, iw, vx_, vy_, vw_, fx, fy, fw, yaw_adr = self._base_idx
         mx, my, mw = self._base_inertia_per_step
         cx, cy, cw = (float(v) for v in self._cmd_base)
@@ -354,6 +423,8 @@ class Simulator:
         step_v = self.limits.base_accel_mps2 * h
         step_w = self.limits.base_yaw_accel_radps2 * h
         moving = self.obstacles.any_moving
+        step = mujoco.mj_step
+        n_step = self._step_index
         for _ in range(self.n_sub):
             # Ridgeback acceleration limits on the commanded twist (base_link), direction kept.
             dvx, dvy = cx - lx, cy - ly
@@ -376,11 +447,12 @@ class Simulator:
             px, py, pw = ox, oy, lw
             if moving:
                 self.obstacles.update(d, float(d.time - self._t_offset) + h)
-            mujoco.mj_step(m, d)
+            step(m, d)
             if report is not None and (d.ncon or self._touching):
                 self._check_contacts(report)
-            self._step_index += 1
-            if sample and self._step_index >= self._next_sample_step:
+            n_step += 1
+            self._step_index = n_step
+            if sample and n_step >= self._next_sample_step:
                 self._sample_due()
         self._lim_base[:] = (lx, ly, lw)
         self._v_ref_odom[:] = (px, py, pw)
@@ -411,38 +483,39 @@ class Simulator:
     def _sample(
         self, name: str, stamp_s: float
     ) -> WrenchInput | ScanInput | OdometryInput | JointStateInput:
-        d, s, sp = self.data, self.sim, self.scenario.sensors
-        if name == "wrench":
-            raw = np.concatenate(
-                [
-                    d.sensordata[s.ft_force_adr : s.ft_force_adr + 3],
-                    d.sensordata[s.ft_torque_adr : s.ft_torque_adr + 3],
-                ]
+        return self._samplers[name](stamp_s)
+
+    def _sample_wrench(self, stamp_s: float) -> WrenchInput:
+        raw = self.data.sensordata[self._ix_ft]
+        # MuJoCo reports the force the parent exerts on the tool side; the FT 300 reports the
+        # reverse: noise·σ − raw (= −raw + noise·σ to the bit), computed in place.
+        wrench = self.rng.normal(0.0, 1.0, 6)
+        np.multiply(wrench, self._ft_sigma, out=wrench)
+        np.subtract(wrench, raw, out=wrench)
+        return WrenchInput(wrench_ft=wrench, stamp_s=stamp_s)
+
+    def _sample_scan(self, lidar: Lidar, stamp_s: float) -> ScanInput:
+        t0 = time.perf_counter()
+        scan = lidar.measure(self.data, self.rng, stamp_s)
+        self.lidar_time_s += time.perf_counter() - t0
+        return scan
+
+    def _sample_odometry(self, stamp_s: float) -> OdometryInput:
+        sp = self.scenario.sensors
+        pose = self.base_pose_odom()
+        twist = self.base_twist_base()
+        if sp.odom_noise_position_m or sp.odom_noise_yaw_rad:
+            pose += self.rng.normal(0.0, 1.0, 3) * (
+                sp.odom_noise_position_m,
+                sp.odom_noise_position_m,
+                sp.odom_noise_yaw_rad,
             )
-            # MuJoCo reports the force the parent exerts on the tool side; the FT 300 reports the
-            # reverse.
-            return WrenchInput(
-                wrench_ft=-raw + self.rng.normal(0.0, 1.0, 6) * self._ft_sigma, stamp_s=stamp_s
-            )
-        if name in ("scan", "rear_scan"):
-            lidar = self.lidar if name == "scan" else self.rear_lidar
-            assert lidar is not None  # rear_scan is sampled only with the rear LIDAR on
-            t0 = time.perf_counter()
-            scan = lidar.measure(d, self.rng, stamp_s)
-            self.lidar_time_s += time.perf_counter() - t0
-            return scan
-        if name == "odometry":
-            pose = self.base_pose_odom()
-            twist = self.base_twist_base()
-            if sp.odom_noise_position_m or sp.odom_noise_yaw_rad:
-                pose += self.rng.normal(0.0, 1.0, 3) * (
-                    sp.odom_noise_position_m,
-                    sp.odom_noise_position_m,
-                    sp.odom_noise_yaw_rad,
-                )
-            if sp.odom_noise_twist:
-                twist += self.rng.normal(0.0, sp.odom_noise_twist, 3)
-            return OdometryInput(pose_odom=pose, twist_base=twist, stamp_s=stamp_s)
+        if sp.odom_noise_twist:
+            twist += self.rng.normal(0.0, sp.odom_noise_twist, 3)
+        return OdometryInput(pose_odom=pose, twist_base=twist, stamp_s=stamp_s)
+
+    def _sample_joints(self, stamp_s: float) -> JointStateInput:
+        sp = self.scenario.sensors
         q, qd = self.arm_state()
         if sp.joint_noise_position_rad:
             q += self.rng.normal(0.0, sp.joint_noise_position_rad, 6)
@@ -453,15 +526,16 @@ class Simulator:
     def _sample_due(self) -> None:
         t = self.t_s
         h = self.model.opt.timestep
-        for name, channel in self._channels():
-            if t + 1e-9 >= self._next_due[name]:
+        next_due = self._next_due
+        for name, channel, period, lagged, sample in self._due_list:
+            if t + 1e-9 >= next_due[name]:
                 # Force sensors and ray casts use the derived quantities of the state before the
                 # last step (MuJoCo computes them before integrating): their stamp is one step
                 # older.
-                t_meas = t - h if name in ("wrench", "scan", "rear_scan") else t
-                channel.push(self._sample(name, t_meas), t_meas)
-                self._next_due[name] += self._periods[name]
-        self._next_sample_step = min(math.ceil(self._next_due[n] / h - 1e-6) for n in self._periods)
+                t_meas = t - h if lagged else t
+                channel.push(sample(t_meas), t_meas)
+                next_due[name] += period
+        self._next_sample_step = min(math.ceil(v / h - 1e-6) for v in next_due.values())
 
     # ------------------------------------------------------------------------------------------
     def inputs(self) -> ControllerInputs:
