@@ -14,7 +14,7 @@ import numpy as np
 
 from loadshare.controller import Controller
 from loadshare.costmap import Costmap
-from loadshare.params import ControllerParams, SafetyParams
+from loadshare.params import ControllerParams, ObstacleParams, SafetyParams
 from loadshare.synthetic import Box2D, SyntheticBench
 
 SPEC_KEYS = (
@@ -55,11 +55,16 @@ def _bench_scene(params: ControllerParams | None = None) -> tuple[Controller, Sy
 def bench_control_step(n: int = 2000) -> dict[str, float]:
     """Median/p99 of one ``Controller.step`` without a costmap update (no new scan) [µs].
 
-    With the default parameters (safety filter on), and again with the filter off: the control
-    step of the thesis' chain alone (``control_step_no_safety_us_*``).
+    With the default parameters (field model, safety filter on), and the thesis' chain alone
+    (thesis obstacle model, filter off: ``control_step_no_safety_us_*``, issue 2's figure).
     """
     full = _control_step_samples(n, ControllerParams())
-    bare = _control_step_samples(n, ControllerParams(safety=SafetyParams(enabled=False)))
+    bare = _control_step_samples(
+        n,
+        ControllerParams(
+            obstacle=ObstacleParams(model="thesis"), safety=SafetyParams(enabled=False)
+        ),
+    )
     return {"control_step_us_p50": full[0], "control_step_us_p99": full[1],
             "control_step_no_safety_us_p50": bare[0], "control_step_no_safety_us_p99": bare[1]}
 

@@ -91,6 +91,13 @@ class Controller:
         if "rear_laser" in self.robot_model.frame_names:
             rear = self.robot_model.frame_pose_base(np.zeros(6), "rear_laser")
             self._laser_pose_base["rear_scan"] = planar_pose_of(rear)
+        # ft_sensor, board and board_end are fixed to the grasp (fixed URDF joints after wrist 3):
+        # one forward kinematics of the grasp per cycle gives them all.
+        T_base_grasp0 = self.robot_model.frame_pose_base(np.zeros(6), "grasp")
+        self._T_grasp = {
+            frame: np.linalg.inv(T_base_grasp0) @ self.robot_model.frame_pose_base(np.zeros(6), frame)
+            for frame in ("ft_sensor", "board", "board_end")
+        }
         half_extents = footprint_half_extents(self.params.costmap.footprint_m)
         self.safety_filter: SafetyFilter | None = None
         if self.params.safety.enabled:
@@ -235,7 +242,7 @@ class Controller:
         q_arm = np.asarray(inputs.joints.positions_rad, dtype=np.float64)
         pose_odom = np.asarray(inputs.odometry.pose_odom, dtype=np.float64)
         T_base_grasp = self.robot_model.frame_pose_base(q_arm, "grasp")
-        T_base_ft = self.robot_model.frame_pose_base(q_arm, "ft_sensor")
+        T_base_ft = T_base_grasp @ self._T_grasp["ft_sensor"]
         wrench_ft = np.asarray(inputs.wrench.wrench_ft, dtype=np.float64)
         if not self._virtual_state_synced:
             # Start (or resume) the virtual system where the arm really is, so nothing jumps.
@@ -253,7 +260,7 @@ class Controller:
         wrench_obs = np.zeros(3)
         blocked = False
         obstacle = self.params.obstacle
-        board_pose = self._board_pose_base(q_arm)
+        board_pose = self._board_pose_base(T_base_grasp)
         if obstacle.enabled and self.field_model is not None:
             fstep = self.field_model.step(pose_odom, wres.wrench_grasp, dt_used, board_pose)
             wrench_obs, blocked = fstep.wrench_obs, fstep.blocked
@@ -316,7 +323,12 @@ class Controller:
             if sres.state != "ok" and not blocked:
                 status = Status(code=sres.status_code, message=f"safety filter: {sres.state}")
         # Every command within the Ridgeback and UR10 limits (one factor per vector, acceleration too).
-        J_grasp = self.robot_model.arm_jacobian_base(q_arm, "grasp")
+        # the IK's own Jacobian of the grasp at this q_arm (its arm columns): no second Pinocchio call
+        J_grasp = (
+            ik.jacobian_base[:, 3:]
+            if ik.jacobian_base is not None
+            else self.robot_model.arm_jacobian_base(q_arm, "grasp")
+        )
         lc = self.limiter.limit(twist_safe, ik.joint_velocities_radps, q_arm, dt_used, J_grasp)
 
         # Stream positions from the previous target, not from the (older) measured joints, so a
@@ -373,10 +385,10 @@ class Controller:
         )
 
     # ------------------------------------------------------------------ helpers
-    def _board_pose_base(self, q_arm: FloatArray) -> FloatArray | None:
+    def _board_pose_base(self, T_base_grasp: FloatArray) -> FloatArray | None:
         if self.field_model is None or not self.params.field_model.include_board:
             return None
-        return planar_pose_of(self.robot_model.frame_pose_base(q_arm, "board"))
+        return planar_pose_of(T_base_grasp @ self._T_grasp["board"])
 
     def _ingest_scans(self, inputs: ControllerInputs, faults: list[InputFault]) -> None:
         """Feed every valid new scan to the costmap (and the field model's memory)."""
@@ -402,8 +414,9 @@ class Controller:
             T_board_end = board_pose = None
             if "joints" not in bad:  # no kinematics, no human mask (fail-safe)
                 q_arm = np.asarray(inputs.joints.positions_rad, dtype=np.float64)
-                T_board_end = self.robot_model.frame_pose_base(q_arm, "board_end")
-                board_pose = self._board_pose_base(q_arm)
+                T_base_grasp = self.robot_model.frame_pose_base(q_arm, "grasp")
+                T_board_end = T_base_grasp @ self._T_grasp["board_end"]
+                board_pose = self._board_pose_base(T_base_grasp)
             for name, scan in fresh:
                 self.field_model.ingest_scan(
                     scan, pose_odom, self._laser_pose_base[name], T_board_end, board_pose

@@ -335,6 +335,9 @@ class IKResult:
         sigma_min: smallest singular value of the secondary Jacobian in the primary's null space
             (J2 N1) at this configuration; small near a singularity.
         clamped_joints: indices (0–5) of arm joints held at their position-limit cap.
+        jacobian_base: (6, 9) the whole-body Jacobian of the IK frame in ``base_link`` axes it
+            solved with (:meth:`RobotModel.whole_body_jacobian_base`; columns 3–8 are the arm's),
+            for callers that need it at the same configuration (None when not computed).
     """
 
     twist_base: FloatArray
@@ -343,6 +346,7 @@ class IKResult:
     scale: float
     sigma_min: float
     clamped_joints: tuple[int, ...] = ()
+    jacobian_base: FloatArray | None = None
 
 
 class TaskPriorityIK:
@@ -446,4 +450,5 @@ class TaskPriorityIK:
             scale=scale * pre_scale,
             sigma_min=sigma_min,
             clamped_joints=tuple(clamped.tolist()),
+            jacobian_base=J,
         )
