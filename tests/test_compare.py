@@ -173,7 +173,7 @@ def test_corner_and_cluttered_no_contact_for_either_and_field_keeps_more_clearan
 
 
 @pytest.mark.parametrize("name", ["corner", "cluttered"])
-def test_the_field_brakes_the_partner_far_less_than_thesis_while_mean_force_stays_at_the_drag_floor(
+def test_the_field_brakes_the_partner_far_less_than_thesis_with_no_more_mean_and_a_lower_peak_force(
     targets, name: str
 ) -> None:
     # The mean human force is the admittance's damping times the walking speed (plus the deadband)
