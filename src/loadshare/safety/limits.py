@@ -40,7 +40,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -49,8 +48,13 @@ from loadshare.arrays import finite_vector as _vec
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray
 from loadshare.params import IKParams, LimitsParams
+from loadshare.safety.limit_kernels import (
+    STOP_ROUNDING,
+    limit_arm,
+    speed_caps,
+    stop_joints,
+)
 
-_STOP_ROUNDING = 1e-9  # a remainder this close to one step of deceleration is stopped at once
 _FLOAT64 = np.dtype(np.float64)
 
 Floats = Sequence[float] | FloatArray  # a 3- or 6-vector, as Python floats or as an array
@@ -189,7 +193,7 @@ def controlled_stop_twist(twist_prev: ArrayLike, dt_s: float, limits: LimitsPara
 
 def _stop_twist(prev: Sequence[float], dt: float, limits: LimitsParams) -> list[float]:
     f = base_accel_scale(prev, dt, limits)
-    keep = 0.0 if f >= 1.0 - _STOP_ROUNDING else 1.0 - f
+    keep = 0.0 if f >= 1.0 - STOP_ROUNDING else 1.0 - f
     return [p * keep for p in prev]
 
 
@@ -205,153 +209,6 @@ def _arm_limits(limits: LimitsParams) -> FloatArray:
                      limits.joint_upper_rad])
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _speed_caps(q_arm: FloatArray, arm: FloatArray,
-                margin_rad: float) -> tuple[FloatArray, FloatArray]:  # pragma: no cover (compiled)
-    """:func:`joint_speed_caps` (``arm`` from :func:`_arm_limits`)."""
-    cap_up = np.empty(6)
-    cap_down = np.empty(6)
-    for i in range(6):
-        q, speed, lower, upper = q_arm[i], arm[0, i], arm[2, i], arm[3, i]
-        if margin_rad > 0.0:
-            f_up = min(max((upper - q) / margin_rad, 0.0), 1.0)
-            f_down = min(max((q - lower) / margin_rad, 0.0), 1.0)
-        else:
-            f_up = 1.0 if q < upper else 0.0
-            f_down = 1.0 if q > lower else 0.0
-        cap_up[i] = speed * f_up
-        cap_down[i] = -speed * f_down
-    return cap_up, cap_down
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _rows_times(J_tool_lin: FloatArray, v: FloatArray) -> FloatArray:  # pragma: no cover (compiled)
-    """``J_lin @ v`` summed in index order."""
-    out = np.zeros(J_tool_lin.shape[0])
-    for r in range(J_tool_lin.shape[0]):
-        for j in range(6):
-            out[r] += J_tool_lin[r, j] * v[j]
-    return out
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _dot(a: FloatArray, b: FloatArray) -> float:  # pragma: no cover (compiled)
-    """``a @ b`` summed in index order."""
-    s = 0.0
-    for i in range(a.shape[0]):
-        s += a[i] * b[i]
-    return s
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _tool_speed(J_tool_lin: FloatArray, qdot: FloatArray) -> float:  # pragma: no cover (compiled)
-    """Tool speed ``|J_lin q̇|`` [m/s] (0 for a Jacobian without rows)."""
-    tool = _rows_times(J_tool_lin, qdot)
-    return math.sqrt(_dot(tool, tool))
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _arm_speed_scale(qdot: FloatArray, cap_up: FloatArray, cap_down: FloatArray,
-                     J_tool_lin: FloatArray, arm: FloatArray,
-                     tool_speed_mps: float) -> float:  # pragma: no cover (compiled)
-    """:func:`scale_for` of the joint speeds, the position caps and the tool speed.
-
-    The bounds per joint: |q̇| ≤ speed, q̇ ≤ cap_up where q̇ > 0, −q̇ ≤ −cap_down where q̇ < 0; and
-    ``|J_lin q̇| ≤ tool_speed_mps``.
-    """
-    s = 1.0
-    for i in range(6):
-        v, speed, up, down = qdot[i], arm[0, i], cap_up[i], cap_down[i]
-        a = abs(v)
-        if a > speed:
-            s = min(s, speed / a)
-        if v > 0.0 and v > up:
-            s = min(s, up / v)
-        elif v < 0.0 and a > -down:
-            s = min(s, -down / a)
-    speed_tool = _tool_speed(J_tool_lin, qdot)
-    if speed_tool > tool_speed_mps:
-        s = min(s, tool_speed_mps / speed_tool)
-    return s
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _accel_scale(change: FloatArray, accel: FloatArray,
-                 dt_s: float) -> float:  # pragma: no cover (compiled)
-    """:func:`scale_for` of |change| against ``accel · dt_s``."""
-    s = 1.0
-    for i in range(change.shape[0]):
-        bound = accel[i] * dt_s
-        if abs(change[i]) > bound:
-            s = min(s, bound / abs(change[i]))
-    return s
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _stop_joints(qdot_prev: FloatArray, accel: FloatArray,
-                 dt_s: float) -> FloatArray:  # pragma: no cover (compiled)
-    """:func:`controlled_stop_joints` (``dt_s`` ≥ 0)."""
-    f = _accel_scale(qdot_prev, accel, dt_s)
-    return qdot_prev * (0.0 if f >= 1.0 - _STOP_ROUNDING else 1.0 - f)
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _largest_fraction(start: FloatArray, direction: FloatArray, cap_up: FloatArray,
-                      cap_down: FloatArray, J_tool_lin: FloatArray, arm: FloatArray,
-                      tool_speed_mps: float) -> float:  # pragma: no cover (compiled)
-    """Largest λ ∈ [0, 1] with ``start + λ direction`` within every speed-type cap (−1: not even 0)."""
-    room = 1.0
-    for i in range(6):
-        upper, lower = min(cap_up[i], arm[0, i]), max(cap_down[i], -arm[0, i])
-        if start[i] > upper + 1e-12 or start[i] < lower - 1e-12:
-            return -1.0
-        if direction[i] > 0.0:
-            room = min(room, (upper - start[i]) / direction[i])
-        elif direction[i] < 0.0:
-            room = min(room, (lower - start[i]) / direction[i])
-    lam = min(1.0, room)
-    if J_tool_lin.shape[0] > 0:
-        # |J (start + λ d)|² ≤ V²: a λ² + b λ + c ≤ 0 with c ≤ 0 at a feasible start.
-        js = _rows_times(J_tool_lin, start)
-        jd = _rows_times(J_tool_lin, direction)
-        a, b = _dot(jd, jd), 2.0 * _dot(js, jd)
-        c = _dot(js, js) - tool_speed_mps ** 2
-        if c > 1e-12:
-            return -1.0
-        if a > 0.0:
-            lam = min(lam, (-b + math.sqrt(max(b * b - 4.0 * a * c, 0.0))) / (2.0 * a))
-    return max(lam, 0.0)
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _limit_arm(qdot_arm: FloatArray, qdot_prev: FloatArray, q_arm: FloatArray, dt_s: float,
-               J_tool_lin: FloatArray, arm: FloatArray, tool_speed_mps: float, margin_rad: float,
-               out: FloatArray) -> tuple[float, float, bool]:  # pragma: no cover (compiled)
-    """:func:`limit_joint_velocities` of checked inputs (dt_s ≥ 0) into ``out``.
-
-    Returns:
-        (speed_scale, accel_scale, speed_priority) of the :class:`LimitedVector`.
-    """
-    cap_up, cap_down = _speed_caps(q_arm, arm, margin_rad)
-    s_v = _arm_speed_scale(qdot_arm, cap_up, cap_down, J_tool_lin, arm, tool_speed_mps)
-    change = s_v * qdot_arm - qdot_prev
-    s_a = _accel_scale(change, arm[1], dt_s)
-    q2 = qdot_prev + s_a * change
-    if _arm_speed_scale(q2, cap_up, cap_down, J_tool_lin, arm, tool_speed_mps) >= 1.0:
-        out[:] = q2
-        return s_v, s_a, False
-    # The previous command breaks a speed-type cap here (the arm moved): between prev braked once and
-    # q2 — both within the acceleration limits — take the point nearest q2 that meets every cap.
-    braked = _stop_joints(qdot_prev, arm[1], dt_s)
-    lam = _largest_fraction(braked, q2 - braked, cap_up, cap_down, J_tool_lin, arm, tool_speed_mps)
-    if lam >= 0.0:
-        out[:] = braked + lam * (q2 - braked)
-        return s_v, s_a, False
-    s_p = _arm_speed_scale(braked, cap_up, cap_down, J_tool_lin, arm, tool_speed_mps)
-    out[:] = s_p * braked
-    return s_v, s_a, True
-
-
 def joint_speed_caps(q_arm: FloatArray, limits: LimitsParams,
                      margin_rad: float) -> tuple[FloatArray, FloatArray]:
     """Largest rates toward the upper (≥ 0) and lower (≤ 0) joint limits [rad/s].
@@ -365,7 +222,7 @@ def joint_speed_caps(q_arm: FloatArray, limits: LimitsParams,
     q = np.asarray(q_arm, dtype=np.float64)
     if q.shape != (6,):
         raise InputError(f"q_arm has shape {q.shape}: must be (6,)")
-    return _speed_caps(q, _arm_limits(limits), float(margin_rad))
+    return speed_caps(q, _arm_limits(limits), float(margin_rad))
 
 
 def _tool_jacobian(J_tool: ArrayLike | None) -> FloatArray:
@@ -402,7 +259,7 @@ def limit_joint_velocities(qdot_arm: ArrayLike, qdot_prev: ArrayLike, q_arm: Arr
     dt = _dt(dt_s)
     J_lin = _tool_jacobian(J_tool)
     out = np.empty(6)
-    s_v, s_a, priority = _limit_arm(qd, prev, q, dt, J_lin, _arm_limits(limits),
+    s_v, s_a, priority = limit_arm(qd, prev, q, dt, J_lin, _arm_limits(limits),
                                     limits.tool_speed_mps, float(margin_rad), out)
     return LimitedVector(out, s_v, s_a, priority)
 
@@ -419,7 +276,7 @@ def controlled_stop_joints(qdot_prev: ArrayLike, dt_s: float, limits: LimitsPara
         (6,) ``qdot_prev · (1 − f)`` with the largest f ≤ 1 every joint acceleration limit allows.
     """
     prev, _ = _floats("qdot_prev", qdot_prev, 6)
-    return _stop_joints(prev, np.array(limits.joint_accel_radps2), _dt(dt_s))
+    return stop_joints(prev, np.array(limits.joint_accel_radps2), _dt(dt_s))
 
 
 def joint_targets(q_arm: ArrayLike, qdot_arm: ArrayLike, dt_s: float,
@@ -581,7 +438,7 @@ class CommandLimiter:
         J_lin = _tool_jacobian(J_tool)
         base = _limit_base(u, self._twist, dt, self.limits)
         qdot = np.empty(6)
-        s_v, s_a, priority = _limit_arm(qd, self._qdot, q, dt, J_lin, self._arm_limits(),
+        s_v, s_a, priority = limit_arm(qd, self._qdot, q, dt, J_lin, self._arm_limits(),
                                         self.limits.tool_speed_mps, self.margin_rad, qdot)
         arm = LimitedVector(qdot, s_v, s_a, priority)
         self._twist = base.value.tolist()
@@ -592,5 +449,5 @@ class CommandLimiter:
         """One controlled-stop step from the previous command (decelerate at the limits, then hold)."""
         dt = _dt(dt_s)
         self._twist = _stop_twist(self._twist, dt, self.limits)
-        self._qdot = _stop_joints(self._qdot, self._arm_limits()[1], dt)
+        self._qdot = stop_joints(self._qdot, self._arm_limits()[1], dt)
         return LimitedCommand(np.array(self._twist), self._qdot.copy())

@@ -1,0 +1,165 @@
+"""Compiled (numba) kernels of :mod:`loadshare.safety.limits`: the arm's joint-rate limits.
+
+The maths of :func:`loadshare.safety.limits.limit_joint_velocities` and the controlled stop of the
+arm, on float64 arrays, in the operation order the module documents; kept apart so the limits read
+without the loops. ``arm`` is the (3, 6) array of joint speed, acceleration and tool-speed bounds
+built by the module (see ``_arm_limits`` there).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from loadshare.io_types import FloatArray
+
+STOP_ROUNDING = 1e-9  # a remainder this close to one step of deceleration is stopped at once
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def speed_caps(q_arm: FloatArray, arm: FloatArray,
+                margin_rad: float) -> tuple[FloatArray, FloatArray]:  # pragma: no cover (compiled)
+    """:func:`joint_speed_caps` (``arm`` from :func:`_arm_limits`)."""
+    cap_up = np.empty(6)
+    cap_down = np.empty(6)
+    for i in range(6):
+        q, speed, lower, upper = q_arm[i], arm[0, i], arm[2, i], arm[3, i]
+        if margin_rad > 0.0:
+            f_up = min(max((upper - q) / margin_rad, 0.0), 1.0)
+            f_down = min(max((q - lower) / margin_rad, 0.0), 1.0)
+        else:
+            f_up = 1.0 if q < upper else 0.0
+            f_down = 1.0 if q > lower else 0.0
+        cap_up[i] = speed * f_up
+        cap_down[i] = -speed * f_down
+    return cap_up, cap_down
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def rows_times(J_tool_lin: FloatArray, v: FloatArray) -> FloatArray:  # pragma: no cover (compiled)
+    """``J_lin @ v`` summed in index order."""
+    out = np.zeros(J_tool_lin.shape[0])
+    for r in range(J_tool_lin.shape[0]):
+        for j in range(6):
+            out[r] += J_tool_lin[r, j] * v[j]
+    return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def dot(a: FloatArray, b: FloatArray) -> float:  # pragma: no cover (compiled)
+    """``a @ b`` summed in index order."""
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
+    return s
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def tool_speed(J_tool_lin: FloatArray, qdot: FloatArray) -> float:  # pragma: no cover (compiled)
+    """Tool speed ``|J_lin q̇|`` [m/s] (0 for a Jacobian without rows)."""
+    tool = rows_times(J_tool_lin, qdot)
+    return math.sqrt(dot(tool, tool))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def arm_speed_scale(qdot: FloatArray, cap_up: FloatArray, cap_down: FloatArray,
+                     J_tool_lin: FloatArray, arm: FloatArray,
+                     tool_speed_mps: float) -> float:  # pragma: no cover (compiled)
+    """:func:`scale_for` of the joint speeds, the position caps and the tool speed.
+
+    The bounds per joint: |q̇| ≤ speed, q̇ ≤ cap_up where q̇ > 0, −q̇ ≤ −cap_down where q̇ < 0; and
+    ``|J_lin q̇| ≤ tool_speed_mps``.
+    """
+    s = 1.0
+    for i in range(6):
+        v, speed, up, down = qdot[i], arm[0, i], cap_up[i], cap_down[i]
+        a = abs(v)
+        if a > speed:
+            s = min(s, speed / a)
+        if v > 0.0 and v > up:
+            s = min(s, up / v)
+        elif v < 0.0 and a > -down:
+            s = min(s, -down / a)
+    speed_tool = tool_speed(J_tool_lin, qdot)
+    if speed_tool > tool_speed_mps:
+        s = min(s, tool_speed_mps / speed_tool)
+    return s
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def accel_scale(change: FloatArray, accel: FloatArray,
+                 dt_s: float) -> float:  # pragma: no cover (compiled)
+    """:func:`scale_for` of |change| against ``accel · dt_s``."""
+    s = 1.0
+    for i in range(change.shape[0]):
+        bound = accel[i] * dt_s
+        if abs(change[i]) > bound:
+            s = min(s, bound / abs(change[i]))
+    return s
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def stop_joints(qdot_prev: FloatArray, accel: FloatArray,
+                 dt_s: float) -> FloatArray:  # pragma: no cover (compiled)
+    """:func:`controlled_stop_joints` (``dt_s`` ≥ 0)."""
+    f = accel_scale(qdot_prev, accel, dt_s)
+    return qdot_prev * (0.0 if f >= 1.0 - STOP_ROUNDING else 1.0 - f)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def largest_fraction(start: FloatArray, direction: FloatArray, cap_up: FloatArray,
+                      cap_down: FloatArray, J_tool_lin: FloatArray, arm: FloatArray,
+                      tool_speed_mps: float) -> float:  # pragma: no cover (compiled)
+    """Largest λ ∈ [0, 1] with ``start + λ direction`` within every speed-type cap (−1: not even 0)."""
+    room = 1.0
+    for i in range(6):
+        upper, lower = min(cap_up[i], arm[0, i]), max(cap_down[i], -arm[0, i])
+        if start[i] > upper + 1e-12 or start[i] < lower - 1e-12:
+            return -1.0
+        if direction[i] > 0.0:
+            room = min(room, (upper - start[i]) / direction[i])
+        elif direction[i] < 0.0:
+            room = min(room, (lower - start[i]) / direction[i])
+    lam = min(1.0, room)
+    if J_tool_lin.shape[0] > 0:
+        # |J (start + λ d)|² ≤ V²: a λ² + b λ + c ≤ 0 with c ≤ 0 at a feasible start.
+        js = rows_times(J_tool_lin, start)
+        jd = rows_times(J_tool_lin, direction)
+        a, b = dot(jd, jd), 2.0 * dot(js, jd)
+        c = dot(js, js) - tool_speed_mps ** 2
+        if c > 1e-12:
+            return -1.0
+        if a > 0.0:
+            lam = min(lam, (-b + math.sqrt(max(b * b - 4.0 * a * c, 0.0))) / (2.0 * a))
+    return max(lam, 0.0)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def limit_arm(qdot_arm: FloatArray, qdot_prev: FloatArray, q_arm: FloatArray, dt_s: float,
+               J_tool_lin: FloatArray, arm: FloatArray, tool_speed_mps: float, margin_rad: float,
+               out: FloatArray) -> tuple[float, float, bool]:  # pragma: no cover (compiled)
+    """:func:`limit_joint_velocities` of checked inputs (dt_s ≥ 0) into ``out``.
+
+    Returns:
+        (speed_scale, accel_scale, speed_priority) of the :class:`LimitedVector`.
+    """
+    cap_up, cap_down = speed_caps(q_arm, arm, margin_rad)
+    s_v = arm_speed_scale(qdot_arm, cap_up, cap_down, J_tool_lin, arm, tool_speed_mps)
+    change = s_v * qdot_arm - qdot_prev
+    s_a = accel_scale(change, arm[1], dt_s)
+    q2 = qdot_prev + s_a * change
+    if arm_speed_scale(q2, cap_up, cap_down, J_tool_lin, arm, tool_speed_mps) >= 1.0:
+        out[:] = q2
+        return s_v, s_a, False
+    # The previous command breaks a speed-type cap here (the arm moved): between prev braked once and
+    # q2 — both within the acceleration limits — take the point nearest q2 that meets every cap.
+    braked = stop_joints(qdot_prev, arm[1], dt_s)
+    lam = largest_fraction(braked, q2 - braked, cap_up, cap_down, J_tool_lin, arm, tool_speed_mps)
+    if lam >= 0.0:
+        out[:] = braked + lam * (q2 - braked)
+        return s_v, s_a, False
+    s_p = arm_speed_scale(braked, cap_up, cap_down, J_tool_lin, arm, tool_speed_mps)
+    out[:] = s_p * braked
+    return s_v, s_a, True
