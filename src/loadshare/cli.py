@@ -137,7 +137,8 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     from loadshare.sim.scenario import list_scenarios
 
     scenarios = list_scenarios()
-    human = "\n".join(f"  {name:16s} {desc}" for name, desc in scenarios.items())
+    width = max((len(name) for name in scenarios), default=0)
+    human = "\n".join(f"  {name:{width}s}  {desc}" for name, desc in scenarios.items())
     _emit({"scenarios": scenarios}, args.json, human)
     return 0
 
