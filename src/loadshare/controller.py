@@ -324,11 +324,8 @@ class Controller:
                 status = Status(code=sres.status_code, message=f"safety filter: {sres.state}")
         # Every command within the Ridgeback and UR10 limits (one factor per vector, acceleration too).
         # the IK's own Jacobian of the grasp at this q_arm (its arm columns): no second Pinocchio call
-        J_grasp = (
-            ik.jacobian_base[:, 3:]
-            if ik.jacobian_base is not None
-            else self.robot_model.arm_jacobian_base(q_arm, "grasp")
-        )
+        assert ik.jacobian_base is not None  # TaskPriorityIK.solve always returns it
+        J_grasp = ik.jacobian_base[:, 3:]
         lc = self.limiter.limit(twist_safe, ik.joint_velocities_radps, q_arm, dt_used, J_grasp)
 
         # Stream positions from the previous target, not from the (older) measured joints, so a
