@@ -8,7 +8,12 @@ the ROS 1 noetic sources (ros-planning/navigation ``costmap_2d``, ros-perception
 marking, footprint clearing, window shift, update bounds) and the inflation queue run compiled
 (numba, ``error_model="numpy"`` for IEEE division by zero), point by point with the same float32
 and float64 operations in the same order as the formulas below; numba does not contract them to
-FMA. tests/test_costmap_kernels.py checks them bit for bit against a numpy implementation.
+FMA. tests/test_costmap_kernels.py checks them bit for bit against a numpy implementation. An
+update is split in two: :meth:`Costmap.prepare_update` (Python: checks, the window's new origin, the
+observations packed into arrays) and :meth:`Costmap.apply_update` (one compiled call,
+:func:`loadshare.costmap_kernels.update_map`, that touches the grids), so that the map-update
+thread of :mod:`loadshare.costmap_updater` can run the second half without the GIL. When the
+controller reads the map (one control cycle after the scan, by default) is that module's business.
 
 Grid convention: ``costs[j, i]``, ``i`` along odom x, ``j`` along odom y (costmap_2d's index
 ``j·size_x + i``). Cell (i, j) covers ``[origin + i·res, origin + (i + 1)·res)`` in x, likewise y.
@@ -88,18 +93,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from loadshare.costmap_kernels import (
-    finish_update,
-    inflation_queue,
-    mark_points,
-    project_points,
-    raytrace_points,
-    shift_window,
-)
+from loadshare.costmap_kernels import project_points, update_map
 from loadshare.errors import InputError, ParameterError
 from loadshare.io_types import ScanInput
 from loadshare.params import CostmapParams
@@ -276,6 +275,29 @@ def line_cells_flat(x0: ArrayLike, y0: ArrayLike, x1: ArrayLike, y1: ArrayLike, 
 # --------------------------------------------------------------------------------------------------
 # observations
 # --------------------------------------------------------------------------------------------------
+class UpdateJob(NamedTuple):
+    """A prepared update (:meth:`Costmap.prepare_update`), the arguments of
+    :func:`loadshare.costmap_kernels.update_map` that change from update to update."""
+
+    points: NDArray[np.float64]  # (N, 2) [m] every observation's points, odom
+    observations: NDArray[np.float64]  # (n, 6) rows of points, sensor origin, clearing, marking
+    job_f: NDArray[np.float64]  # (6,) new origin [m], robot position [m], cos and sin of yaw
+    job_i: NDArray[np.int64]  # (4,) origin shift [cells], reinflate, number of observations
+
+
+class ScanProjection(NamedTuple):
+    """A scan ready for :func:`loadshare.costmap_kernels.project_points` (:meth:`Costmap.scan_projection`)."""
+
+    ranges: NDArray[np.float32]  # (n,) the ranges as float32 (as sensor_msgs holds them)
+    cos_sin: NDArray[np.float64]  # (n, 2) cos and sin of each beam's angle
+    key: tuple[int, float, float]  # (n, angle_min, angle_increment) of that table
+    # (range_min, range_max, inf_is_valid, +Inf replacement, laser x, y, r00, r10): the kernel's
+    # trailing arguments, float32 but the flag
+    args: tuple[np.float32, np.float32, bool, np.float32, np.float32, np.float32, np.float32,
+                np.float32]
+    origin_odom: NDArray[np.float64]  # (2,) [m] the laser position in odom (rays start there)
+
+
 @dataclass(frozen=True)
 class Observation:
     """One observation as the obstacle layer buffers it: a point cloud and its sensor origin.
@@ -316,13 +338,6 @@ def _pose(value: ArrayLike, name: str) -> tuple[float, float, float]:
         if math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw):
             return x, y, yaw
     raise InputError(f"{name} = {p.tolist()}: must be 3 finite numbers (x, y [m], yaw [rad])")
-
-
-def _kernel_points(points: NDArray[np.floating]) -> NDArray[np.floating]:
-    """Points as the kernels take them: float32 as they are, anything else in double (exact)."""
-    if points.dtype == np.float32 and points.flags.c_contiguous:
-        return points
-    return np.ascontiguousarray(points, dtype=np.float64)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -499,20 +514,28 @@ class Costmap:
 
         Args:
             scan: the scan (REP 117 values).
-            pose_laser_odom: (3,) [m, m, rad] laser pose in odom.
+            pose_laser_odom: (3,) [m] laser pose in odom.
+        """
+        sp = self.scan_projection(scan, pose_laser_odom)
+        return Observation(project_points(sp.ranges, sp.cos_sin, *sp.args), sp.origin_odom)
+
+    def scan_projection(self, scan: ScanInput, pose_laser_odom: ArrayLike) -> ScanProjection:
+        """What :func:`~loadshare.costmap_kernels.project_points` needs to project the scan.
+
+        Raises:
+            InputError: the laser pose is not 3 finite numbers.
         """
         lx, ly, lyaw = _pose(pose_laser_odom, "pose_laser_odom")
         ranges = np.asarray(scan.ranges_m, dtype=np.float64).ravel().astype(np.float32)
         r_min, r_max = np.float32(scan.range_min_m), np.float32(scan.range_max_m)
-        cos_sin = self._cos_sin(ranges.size, float(np.float32(scan.angle_min_rad)),
-                                float(np.float32(scan.angle_increment_rad)))
+        key = (ranges.size, float(np.float32(scan.angle_min_rad)),
+               float(np.float32(scan.angle_increment_rad)))
         # Eigen::Quaternionf::toRotationMatrix of (0, 0, sin(yaw/2), cos(yaw/2)), in float32
         qz, qw = np.float32(math.sin(lyaw / 2.0)), np.float32(math.cos(lyaw / 2.0))
         tz = np.float32(2.0) * qz
-        points = project_points(ranges, cos_sin, r_min, r_max, self._params.inf_is_valid,
-                                 np.float32(r_max - _INF_IS_VALID_EPSILON), np.float32(lx),
-                                 np.float32(ly), np.float32(1.0) - tz * qz, tz * qw)
-        return Observation(points, np.array([lx, ly]))
+        args = (r_min, r_max, self._params.inf_is_valid, np.float32(r_max - _INF_IS_VALID_EPSILON),
+                np.float32(lx), np.float32(ly), np.float32(1.0) - tz * qz, tz * qw)
+        return ScanProjection(ranges, self._cos_sin(*key), key, args, np.array([lx, ly]))
 
     def _cos_sin(self, n: int, angle_min: float, increment: float) -> NDArray[np.float64]:
         key = (n, angle_min, increment)
@@ -534,44 +557,93 @@ class Costmap:
             observations: this cycle's observations; the clearing ones are traced first, then
                 the marking ones mark.
         """
+        self.apply_update(self.prepare_update(pose_base_odom, observations))
+
+    def prepare_update(self, pose_base_odom: ArrayLike,
+                       observations: Sequence[Observation]) -> UpdateJob:
+        """The Python half of :meth:`update`: check the pose, move the window's origin, pack the
+        observations. The grids are not touched until :meth:`apply_update` runs the job (until
+        then the origin is already the new one: read nothing in between).
+
+        Raises:
+            InputError: the pose is not 3 finite numbers.
+        """
         rx, ry, ryaw = _pose(pose_base_odom, "pose_base_odom")
-        self._update_origin(rx - self._half_size_m[0], ry - self._half_size_m[1])
-        (ox, oy), res, params = self._origin_xy, self._res, self._params
-        bounds = np.array([1e30, 1e30, -1e30, -1e30])
-        for obs in observations:
-            if obs.clearing:
-                raytrace_points(self._layer, _kernel_points(obs.points_odom),
-                                 float(obs.origin_odom[0]), float(obs.origin_odom[1]), ox, oy,
-                                 res, params.raytrace_range_m, self._cell_raytrace_range,
-                                 self._ray_seen, bounds)
-        for obs in observations:
-            if obs.marking:
-                mark_points(self._layer, _kernel_points(obs.points_odom),
-                             float(obs.origin_odom[0]), float(obs.origin_odom[1]), ox, oy, res,
-                             self._sq_obstacle_range, bounds)
+        cell_ox, cell_oy = self._move_origin(rx - self._half_size_m[0], ry - self._half_size_m[1])
         reinflate, self._need_reinflation = self._need_reinflation, False
-        x0, y0, xn, yn = finish_update(
-            self._master, self._layer, self._footprint, rx, ry, math.cos(ryaw), math.sin(ryaw),
-            params.footprint_clearing_enabled, bounds, self._last_bounds, reinflate,
-            params.inflation_radius_m, ox, oy, res)
+        n = len(observations)
+        table = np.zeros((n, 6))
+        parts = []
+        start = 0
+        for k, obs in enumerate(observations):
+            m = obs.points_odom.shape[0]
+            table[k] = (start, start + m, float(obs.origin_odom[0]), float(obs.origin_odom[1]),
+                        1.0 if obs.clearing else 0.0, 1.0 if obs.marking else 0.0)
+            parts.append(obs.points_odom)
+            start += m
+        # float32 points held in double: exact, and what the kernels compute with
+        points = (np.concatenate(parts).astype(np.float64, copy=False) if n
+                  else np.zeros((0, 2)))
+        ox, oy = self._origin_xy
+        return UpdateJob(
+            points=points.reshape(-1, 2),
+            observations=table,
+            job_f=np.array([ox, oy, rx, ry, math.cos(ryaw), math.sin(ryaw)]),
+            job_i=np.array([cell_ox, cell_oy, 1 if reinflate else 0, n], dtype=np.int64),
+        )
+
+    def apply_update(self, job: UpdateJob) -> None:
+        """Run a prepared update on the grids (:func:`loadshare.costmap_kernels.update_map`)."""
+        update_map(self._layer, self._master, self._last_bounds, self._ray_seen,
+                   self._footprint, self._queue_costs, job.points, job.observations, job.job_f,
+                   job.job_i, *self.kernel_constants)
         self._published = None
-        if xn >= x0 and yn >= y0:
-            self._inflate(x0, y0, xn, yn)
+
+    @property
+    def kernel_constants(self) -> tuple[float, float, int, float, bool, float, int]:
+        """The constant trailing arguments of :func:`~loadshare.costmap_kernels.update_map`."""
+        p = self._params
+        return (self._res, p.raytrace_range_m, self._cell_raytrace_range,
+                self._sq_obstacle_range, p.footprint_clearing_enabled, p.inflation_radius_m,
+                self._cell_inflation_radius)
+
+    def kernel_arrays(self) -> tuple[NDArray[np.generic], ...]:
+        """The grids and scratch :func:`~loadshare.costmap_kernels.update_map` works on in place
+        (layer, master, last bounds, ray scratch, footprint, inflation costs): always these
+        same arrays, for the life of the costmap."""
+        return (self._layer, self._master, self._last_bounds, self._ray_seen, self._footprint,
+                self._queue_costs)
+
+    def clear(self) -> None:
+        """Back to the state of a new costmap, in place (the arrays stay the same objects)."""
+        self._origin_xy = (0.0, 0.0)
+        self._layer.fill(FREE_SPACE)
+        self._master.fill(FREE_SPACE)
+        self._published = None
+        self._need_reinflation = True
+        self._last_bounds[:] = (-_FLT_MAX, -_FLT_MAX, _FLT_MAX, _FLT_MAX)
+
+    def copy_state_from(self, other: Costmap) -> None:
+        """Take another costmap's state (same parameters): grids, origin, update bookkeeping."""
+        np.copyto(self._layer, other._layer)
+        np.copyto(self._master, other._master)
+        np.copyto(self._last_bounds, other._last_bounds)
+        self._origin_xy = other._origin_xy
+        self._need_reinflation = other._need_reinflation
+        self._published = None
 
     # ------------------------------------------------------------------------------ layer steps
     def _cell_distance(self, world_dist: float) -> int:
         return int(max(0.0, math.ceil(world_dist / self._res)))
 
-    def _update_origin(self, new_ox: float, new_oy: float) -> None:
+    def _move_origin(self, new_ox: float, new_oy: float) -> tuple[int, int]:
+        """The origin moves in whole cells, truncating toward zero [updateOrigin]; the shift."""
         ox, oy = self._origin_xy
         cell_ox = int((new_ox - ox) / self._res)
         cell_oy = int((new_oy - oy) / self._res)
-        if cell_ox == 0 and cell_oy == 0:
-            return
-        self._origin_xy = (ox + cell_ox * self._res, oy + cell_oy * self._res)
-        sx, sy = self._size_x, self._size_y
-        shift_window(self._layer, self._master, min(max(cell_ox, -sx), sx),
-                      min(max(cell_oy, -sy), sy))
+        if cell_ox != 0 or cell_oy != 0:
+            self._origin_xy = (ox + cell_ox * self._res, oy + cell_oy * self._res)
+        return cell_ox, cell_oy
 
     def _make_cost_by_sq_distance(self) -> NDArray[np.uint8]:
         """Cost by squared distance [cells²] to the obstacle; 0 beyond the inflation radius."""
@@ -584,11 +656,3 @@ class Costmap:
             if table[n] == 0:  # costs fall monotonically with distance: the rest stay 0
                 break
         return table
-
-    def _inflate(self, x0: int, y0: int, xn: int, yn: int) -> None:
-        r = self._cell_inflation_radius
-        if r == 0 or self._queue_costs.size == 0:
-            return
-        i0, j0 = max(0, x0 - r), max(0, y0 - r)
-        i1, j1 = min(self._size_x, xn + r), min(self._size_y, yn + r)
-        inflation_queue(self._master, i0, j0, i1, j1, self._queue_costs)

@@ -417,6 +417,7 @@ def inflation_queue(master: NDArray[np.uint8], i0: int, j0: int, i1: int, j1: in
     n_bins = cost_by_sq.size
     seen = np.zeros(n, dtype=np.bool_)
     cap = 5 * n  # seeds, plus at most 4 entries queued by each cell processed
+    # an entry's cell and obstacle as packed coordinates (j << 16) | i: no division per entry
     entry_cell = np.empty(cap, dtype=np.int32)
     entry_src = np.empty(cap, dtype=np.int32)
     entry_next = np.empty(cap, dtype=np.int32)
@@ -425,9 +426,9 @@ def inflation_queue(master: NDArray[np.uint8], i0: int, j0: int, i1: int, j1: in
     count = 0
     for j in range(j0, j1):
         for i in range(i0, i1):
-            k = j * sx + i
-            if flat[k] == 254:
-                entry_cell[count], entry_src[count], entry_next[count] = k, k, -1
+            if flat[j * sx + i] == 254:
+                p = (j << 16) | i
+                entry_cell[count], entry_src[count], entry_next[count] = p, p, -1
                 if tail[0] < 0:
                     head[0] = count
                 else:
@@ -437,10 +438,13 @@ def inflation_queue(master: NDArray[np.uint8], i0: int, j0: int, i1: int, j1: in
     for current in range(n_bins):
         e = head[current]
         while e >= 0:
-            k, s = entry_cell[e], entry_src[e]
+            pc = entry_cell[e]
+            mx, my = pc & 0xFFFF, pc >> 16
+            k = my * sx + mx
             if not seen[k]:
                 seen[k] = True
-                mx, my, ox, oy = k % sx, k // sx, s % sx, s // sx
+                s = entry_src[e]
+                ox, oy = s & 0xFFFF, s >> 16
                 cost = cost_by_sq[(mx - ox) * (mx - ox) + (my - oy) * (my - oy)]
                 if cost > flat[k]:
                     flat[k] = cost
@@ -456,13 +460,13 @@ def inflation_queue(master: NDArray[np.uint8], i0: int, j0: int, i1: int, j1: in
                         ny += 1
                     if nx < 0 or ny < 0 or nx >= sx or ny >= sy:
                         continue
-                    nk = ny * sx + nx
-                    if seen[nk]:
+                    if seen[ny * sx + nx]:
                         continue
                     d = (nx - ox) * (nx - ox) + (ny - oy) * (ny - oy)
                     if d >= n_bins or d < current:
                         continue
-                    entry_cell[count], entry_src[count], entry_next[count] = nk, s, -1
+                    entry_cell[count], entry_src[count] = (ny << 16) | nx, s
+                    entry_next[count] = -1
                     if tail[d] < 0:
                         head[d] = count
                     else:
@@ -470,3 +474,67 @@ def inflation_queue(master: NDArray[np.uint8], i0: int, j0: int, i1: int, j1: in
                     tail[d] = count
                     count += 1
             e = entry_next[e]  # read after queueing: an entry of the current bin is appended
+
+
+# --------------------------------------------------------------------------------------------------
+# one whole update (LayeredCostmap::updateMap)
+# --------------------------------------------------------------------------------------------------
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def update_map(layer: NDArray[np.uint8], master: NDArray[np.uint8],
+               last_bounds: NDArray[np.float64], ray_seen: NDArray[np.bool_],
+               footprint: NDArray[np.float64], queue_costs: NDArray[np.uint8],
+               points: NDArray[np.float64], observations: NDArray[np.float64],
+               job_f: NDArray[np.float64], job_i: NDArray[np.int64], res: float,
+               raytrace_range_m: float, cell_raytrace_range: int, sq_obstacle_range: float,
+               clear_footprint: bool, inflation_radius_m: float,
+               cell_inflation_radius: int) -> None:  # pragma: no cover (compiled)
+    """One update cycle after its Python half (:meth:`loadshare.costmap.Costmap.prepare_update`).
+
+    Shifts the window, traces every clearing observation, then marks every marking one,
+    finishes the layers (:func:`finish_update`) and runs the inflation queue on the box, exactly
+    as the separate kernels did when called one by one. One call, no Python in between: the map
+    update thread (:mod:`loadshare.costmap_updater`) runs it without the GIL.
+
+    Args:
+        layer, master: (size_y, size_x) grids, updated in place.
+        last_bounds: (4,) [m] the previous update's obstacle bounds, replaced.
+        ray_seen: :func:`clear_rays` scratch (size_x·size_y).
+        footprint: (n, 2) [m] padded footprint in base_link.
+        queue_costs: cost by squared distance for every inflation bin that is run.
+        points: (N, 2) [m] every observation's points in odom (float32 values held in double).
+        observations: (n_obs, 6) per observation: first and end row in ``points``, sensor origin
+            x, y [m] in odom, clearing and marking (1.0 or 0.0).
+        job_f: (6,) new map origin x, y [m]; robot x, y [m] in odom; cos, sin of its yaw.
+        job_i: (4,) origin shift x, y [cells]; reinflate (1: first update, full map);
+            number of observations.
+        res: [m/cell].
+        raytrace_range_m: [m]; cell_raytrace_range: [cells] ``ceil(raytrace_range/res)``.
+        sq_obstacle_range: [m²] ``obstacle_range²``.
+        clear_footprint: ``footprint_clearing_enabled``.
+        inflation_radius_m: [m]; cell_inflation_radius: [cells] ``ceil(radius/res)``.
+    """
+    size_y, size_x = layer.shape
+    cell_ox, cell_oy = job_i[0], job_i[1]
+    if cell_ox != 0 or cell_oy != 0:
+        shift_window(layer, master, min(max(cell_ox, -size_x), size_x),
+                     min(max(cell_oy, -size_y), size_y))
+    ox, oy = job_f[0], job_f[1]
+    n_obs = job_i[3]
+    bounds = np.array([1e30, 1e30, -1e30, -1e30])
+    for k in range(n_obs):
+        if observations[k, 4] != 0.0:
+            raytrace_points(layer, points[int(observations[k, 0]):int(observations[k, 1])],
+                            observations[k, 2], observations[k, 3], ox, oy, res,
+                            raytrace_range_m, cell_raytrace_range, ray_seen, bounds)
+    for k in range(n_obs):
+        if observations[k, 5] != 0.0:
+            mark_points(layer, points[int(observations[k, 0]):int(observations[k, 1])],
+                        observations[k, 2], observations[k, 3], ox, oy, res, sq_obstacle_range,
+                        bounds)
+    x0, y0, xn, yn = finish_update(master, layer, footprint, job_f[2], job_f[3], job_f[4],
+                                   job_f[5], clear_footprint, bounds, last_bounds, job_i[2] != 0,
+                                   inflation_radius_m, ox, oy, res)
+    r = cell_inflation_radius
+    if xn >= x0 and yn >= y0 and r != 0 and queue_costs.size != 0:
+        inflation_queue(master, max(0, x0 - r), max(0, y0 - r), min(size_x, xn + r),
+                        min(size_y, yn + r), queue_costs)
