@@ -171,3 +171,51 @@ def test_force_scales_with_k_obs_and_rejects_bad_arguments() -> None:
         thesis_obstacle_force(cm, (*ROBOT_XY, 0.0), math.nan)
     with pytest.raises(InputError, match="pose_base_odom"):
         thesis_obstacle_force(cm, (0.0, 0.0), 1.0)
+
+
+def _gradient_python(costmap: Costmap, xy: tuple[float, float]) -> np.ndarray | None:
+    """The gradient as the module computed it in Python before its kernel (verbatim)."""
+    x, y = float(xy[0]), float(xy[1])
+    res = costmap.resolution_m
+    origin_x, origin_y = costmap.origin_xy_m
+    fx, fy = (x - origin_x) / res - 0.5, (y - origin_y) / res - 0.5
+    i0, j0 = math.floor(fx), math.floor(fy)
+    size_x, size_y = costmap.size_cells
+    if i0 < 1 or j0 < 1 or i0 + 2 > size_x - 1 or j0 + 2 > size_y - 1:
+        return None
+    b = costmap.published_block(i0 - 1, j0 - 1, 4, 4).tolist()
+    if min(min(row) for row in b) < 0:
+        return None
+    tx, ty = fx - i0, fy - j0
+    two_res = 2.0 * res
+    g_x = g_y = 0.0
+    for r, wy in ((0, 1.0 - ty), (1, ty)):
+        for c, wx in ((0, 1.0 - tx), (1, tx)):
+            w = wy * wx
+            g_x += w * ((b[r + 1][c + 2] - b[r + 1][c]) / two_res)
+            g_y += w * ((b[r + 2][c + 1] - b[r][c + 1]) / two_res)
+    return np.array([g_x, g_y])
+
+
+def test_compiled_gradient_equals_the_python_formula_to_the_bit() -> None:
+    from loadshare.io_types import ScanInput
+
+    rng = np.random.default_rng(3)
+    cm = Costmap(CostmapParams())
+    defined = undefined = 0
+    for _ in range(60):
+        r = rng.uniform(0.3, 3.0, 1081)
+        scan = ScanInput(ranges_m=r, angle_min_rad=-2.356, angle_increment_rad=0.00436,
+                         range_min_m=0.06, range_max_m=10.0, stamp_s=0.0, frame="laser")
+        pose = rng.normal(0.0, 0.3, 3)
+        cm.update_from_scans([(scan, pose)], pose)
+        for _ in range(40):  # inside the window, near and at its edges
+            xy = (float(pose[0] + rng.uniform(-1.6, 1.6)), float(pose[1] + rng.uniform(-1.6, 1.6)))
+            expected, got = _gradient_python(cm, xy), cost_gradient_odom(cm, xy)
+            if expected is None:
+                assert got is None
+                undefined += 1
+            else:
+                assert got is not None and got.tobytes() == expected.tobytes()
+                defined += 1
+    assert defined > 1000 and undefined > 100

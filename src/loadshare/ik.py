@@ -403,8 +403,8 @@ class TaskPriorityIK:
         if pose_error_base is not None:
             error = _vector("pose_error_base", pose_error_base, 6)
             gain = self.params.ee_position_gain
-            with np.errstate(over="ignore", invalid="ignore"):
-                total = rhs + gain * error
+            # in Python floats: an overflow is inf without numpy's errstate (the same IEEE sums)
+            total = np.array([r + gain * e for r, e in zip(rhs.tolist(), error.tolist(), strict=True)])
             if not all_finite(total):
                 # finite inputs near the float range overflowed: scale every input down first
                 # (directions kept), then add; the pre-scale below brings it to its bound anyway

@@ -125,6 +125,7 @@ class Simulator:
         self.rng = rng
         self.control_dt_s = control_dt_s
         self.n_sub = check_control_period(control_dt_s, scenario.physics_dt_s)
+        self._physics_dt_s = float(scenario.physics_dt_s)  # = model.opt.timestep, read per step
         self.q_arm0 = np.asarray(arm_configuration_rad, dtype=float)
         self.servo = ServoParams() if servo is None else servo
         self.sim: SimModel = build_model(
@@ -392,21 +393,20 @@ class Simulator:
 
     def _advance(self, *, sample: bool, report: ContactReport | None = None) -> None:
         m, d = self.model, self.data
-        h = m.opt.timestep
+        h = self._physics_dt_s
         windup = self.servo.base_windup_limit
         act, qpos = d.act, d.qpos
         for a, q in self._windup_adr:
             qb = float(qpos[q])
             act[a] = min(max(float(act[a]), qb - windup), qb + windup)
         if self.arm_command == "velocity":
-            rate = np.clip(self._qd_cmd, self._neg_joint_speed, self._joint_speed)
+            rate = np.minimum(np.maximum(self._qd_cmd, self._neg_joint_speed), self._joint_speed)
         else:
             # Linear interpolation from the current reference to the target over the period, at most
             # at the UR10 joint speed limits (as the driver's trajectory interpolator).
             q_ref = act[self._ix_act_arm]
-            rate = np.clip(
-                (self._q_target - q_ref) / self.control_dt_s,
-                self._neg_joint_speed,
+            rate = np.minimum(
+                np.maximum((self._q_target - q_ref) / self.control_dt_s, self._neg_joint_speed),
                 self._joint_speed,
             )
         ctrl, qfrc = d.ctrl, d.qfrc_applied
@@ -417,9 +417,9 @@ class Simulator:
         # The per-step loop runs n_sub times per control period: plain floats, no numpy scalars.
         ix, iy, iw, vx_, vy_, vw_, fx, fy, fw, yaw_adr = self._base_idx
         mx, my, mw = self._base_inertia_per_step
-        cx, cy, cw = (float(v) for v in self._cmd_base)
-        lx, ly, lw = (float(v) for v in self._lim_base)
-        px, py, pw = (float(v) for v in self._v_ref_odom)
+        cx, cy, cw = self._cmd_base.tolist()
+        lx, ly, lw = self._lim_base.tolist()
+        px, py, pw = self._v_ref_odom.tolist()
         step_v = self.limits.base_accel_mps2 * h
         step_w = self.limits.base_yaw_accel_radps2 * h
         moving = self.obstacles.any_moving
@@ -525,7 +525,7 @@ class Simulator:
 
     def _sample_due(self) -> None:
         t = self.t_s
-        h = self.model.opt.timestep
+        h = self._physics_dt_s
         next_due = self._next_due
         for name, channel, period, lagged, sample in self._due_list:
             if t + 1e-9 >= next_due[name]:
