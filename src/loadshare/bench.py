@@ -152,12 +152,36 @@ def bench_field(n: int = 300) -> dict[str, float]:
     return out
 
 
-def bench_simulator() -> dict[str, Any]:
-    """Real-time factor of ``corner`` (LIDAR 40 Hz, controller 100 Hz) and where the time goes."""
+def bench_simulator(repeats: int = 3) -> dict[str, Any]:
+    """Real-time factor of ``corner`` (LIDAR 40 Hz, controller 100 Hz) and where the time goes.
+
+    The median of ``repeats`` runs with the defaults (the costmap updated in its thread, read one
+    cycle late) and, alternating with them, of runs with the synchronous map
+    (``costmap.map_latency_cycles = 0``: the update inside the control cycle, no overlap):
+    ``sim_corner_synchronous_realtime_factor``. The shares are those of the median default run.
+    """
+    import dataclasses
+
     from loadshare.sim.runner import measure_realtime_factor
 
-    figures = measure_realtime_factor("corner")
-    return {k if k == "sim_realtime_factor" else f"sim_corner_{k}": v for k, v in figures.items()}
+    base = ControllerParams()
+    synchronous = dataclasses.replace(
+        base, costmap=dataclasses.replace(base.costmap, map_latency_cycles=0)
+    )
+    runs, sync_rtf = [], []
+    for _ in range(repeats):
+        runs.append(measure_realtime_factor("corner"))
+        sync_rtf.append(
+            measure_realtime_factor("corner", controller_params=synchronous)["sim_realtime_factor"]
+        )
+    runs.sort(key=lambda f: f["sim_realtime_factor"])
+    figures = runs[len(runs) // 2]
+    out: dict[str, Any] = {
+        k if k == "sim_realtime_factor" else f"sim_corner_{k}": v for k, v in figures.items()
+    }
+    out["sim_corner_realtime_factor_runs"] = [round(f["sim_realtime_factor"], 2) for f in runs]
+    out["sim_corner_synchronous_realtime_factor"] = float(np.median(sync_rtf))
+    return out
 
 
 def bench_report() -> dict[str, Any]:

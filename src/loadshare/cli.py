@@ -214,7 +214,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     names = args.only.split(",") if args.only else None
     figures = run_benchmarks(names, progress=lambda n: print(f"bench: {n} ...", file=sys.stderr))
     lines = [
-        f"  {k:28s} {v:10.3f}" if isinstance(v, float) else f"  {k:28s} {v}"
+        f"  {k:40s} {v:10.3f}" if isinstance(v, float) else f"  {k:40s} {v}"
         for k, v in figures.items()
         if k != "not_measured"
     ]

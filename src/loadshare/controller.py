@@ -26,6 +26,7 @@ import numpy as np
 from loadshare.admittance import TwoMassAdmittance, equilibrium_pose_base, x_error_from_poses
 from loadshare.arrays import all_finite
 from loadshare.costmap import Costmap
+from loadshare.costmap_updater import CostmapUpdater
 from loadshare.errors import InputError, ParameterError
 from loadshare.footprint import footprint_half_extents
 from loadshare.ik import TaskPriorityIK
@@ -79,7 +80,7 @@ class Controller:
         self.robot_model = robot_model if robot_model is not None else RobotModel(self.params.robot)
         self.wrench_pipeline = WrenchPipeline(self.params.wrench)
         self.admittance = TwoMassAdmittance(self.params.admittance)
-        self.costmap = Costmap(self.params.costmap)
+        self._costmap = CostmapUpdater(self.params.costmap)
         self.ik = TaskPriorityIK(self.robot_model, self.params.ik, self.params.limits)
         # X_eq (6.6): position given in arm_base_link, orientation in base_link axes.
         self.p_eq_base, self.R_eq_base = equilibrium_pose_base(
@@ -103,6 +104,8 @@ class Controller:
         if self.params.safety.enabled:
             self.safety_filter = SafetyFilter(self.params.safety, self.params.limits, half_extents)
         self.limiter = CommandLimiter(self.params.limits, self.params.ik.limit_margin_rad)
+        self._joint_lower_rad = np.asarray(self.params.limits.joint_lower_rad, dtype=np.float64)
+        self._joint_upper_rad = np.asarray(self.params.limits.joint_upper_rad, dtype=np.float64)
         self._scan_points_odom: dict[str, FloatArray] = {}
         self._filter_points_odom: FloatArray = np.zeros((0, 2))
         self.field_model: FieldObstacleModel | None = None
@@ -122,6 +125,16 @@ class Controller:
         self._virtual_state_synced = False
         self._ramp: ParameterRamp | None = None
         self._ramp_t0_s: float | None = None
+
+    @property
+    def costmap(self) -> Costmap:
+        """The local costmap the obstacle force reads: with ``costmap.map_latency_cycles = 1``
+        (default) the map of the scans up to the previous cycle (:mod:`loadshare.costmap_updater`)."""
+        return self._costmap.costmap
+
+    def close(self) -> None:
+        """Stop the costmap's update thread (also done when the controller is garbage-collected)."""
+        self._costmap.close()
 
     # ------------------------------------------------------------------ requests
     def tare(self, wrench_ft: FloatArray | None = None, q_arm: FloatArray | None = None) -> None:
@@ -161,7 +174,7 @@ class Controller:
         """Forget the virtual state, the filters and the map; keep the F/T bias and the enable flag."""
         self.admittance.reset()
         self.wrench_pipeline.reset()
-        self.costmap = Costmap(self.params.costmap)
+        self._costmap.reset()
         if self.field_model is not None:
             self.field_model.reset()
         self._scan_points_odom = {}
@@ -333,9 +346,11 @@ class Controller:
         # lead over the measurement is bounded so a blocked arm does not wind the target up.
         prev = self._last_target if self._last_target is not None else q_arm
         lead = _MAX_TARGET_LEAD_RAD
-        target = np.clip(prev + dt_used * lc.joint_velocities_radps, q_arm - lead, q_arm + lead)
-        limits = self.params.limits
-        target = np.clip(target, limits.joint_lower_rad, limits.joint_upper_rad)
+        # np.minimum(np.maximum(·)) is np.clip to the bit, without its overhead
+        target = np.minimum(
+            np.maximum(prev + dt_used * lc.joint_velocities_radps, q_arm - lead), q_arm + lead
+        )
+        target = np.minimum(np.maximum(target, self._joint_lower_rad), self._joint_upper_rad)
         self._last_target = target
         signals = ControllerSignals(
             wrench_ext=wres.wrench_grasp,
@@ -388,7 +403,13 @@ class Controller:
         return planar_pose_of(T_base_grasp @ self._T_grasp["board"])
 
     def _ingest_scans(self, inputs: ControllerInputs, faults: list[InputFault]) -> None:
-        """Feed every valid new scan to the costmap (and the field model's memory)."""
+        """Feed every valid new scan to the costmap (and the field model's memory).
+
+        The map of the previous cycle's scans is published first (one cycle late, see
+        :mod:`loadshare.costmap_updater`); this cycle's scans then start the next update.
+        """
+        if self._costmap.collect() and self.safety_filter is not None and self.field_model is None:
+            self._gather_filter_points()  # the new map's lethal cells
         if any(f.input in ("odometry", "clock") for f in faults):
             return
         bad = {f.input for f in faults}
@@ -406,7 +427,7 @@ class Controller:
             lp = self._laser_pose_base[name]
             xy = pose_odom[:2] + np.array([c * lp[0] - s * lp[1], s * lp[0] + c * lp[1]])
             observations.append((scan, np.array([xy[0], xy[1], pose_odom[2] + lp[2]])))
-        self.costmap.update_from_scans(observations, pose_odom)
+        self._costmap.submit(observations, pose_odom)
         if self.field_model is not None:
             T_board_end = board_pose = None
             if "joints" not in bad:  # no kinematics, no human mask (fail-safe)

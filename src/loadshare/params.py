@@ -309,6 +309,13 @@ class CostmapParams:
     footprint_clearing_enabled: bool = (
         True  # [-] obstacle layer clears the cells under the footprint
     )
+    # [control cycles] when a scan's map is read: 1 = from the next cycle on (the update runs
+    # beside the cycle, as costmap_2d's own update thread does on the robot; docs in
+    # loadshare.costmap_updater); 0 = in the scan's own cycle (synchronous)
+    map_latency_cycles: int = 1
+    # [-] with map_latency_cycles 1: run the update in the map-update thread (false: inline; the
+    # numbers are the same to the bit either way)
+    update_thread: bool = True
 
     def __post_init__(self) -> None:
         for name in ("width_m", "height_m", "resolution_m"):
@@ -341,6 +348,10 @@ class CostmapParams:
             "footprint_clearing_enabled",
             require_bool("footprint_clearing_enabled", self.footprint_clearing_enabled),
         )
+        if self.map_latency_cycles not in (0, 1) or isinstance(self.map_latency_cycles, bool):
+            raise ParameterError("map_latency_cycles", self.map_latency_cycles, "must be 0 or 1")
+        _set(self, "map_latency_cycles", int(self.map_latency_cycles))
+        _set(self, "update_thread", require_bool("update_thread", self.update_thread))
 
 
 @dataclass(frozen=True)

@@ -33,9 +33,12 @@ def test_replayed_costmap_reproduces_the_controllers_obstacle_force(
     k_obs = float(run.meta["params"]["obstacle"]["k_obs"])
     t = run.t_s
     nonzero = 0
-    for u, ts in enumerate(run["scan_t_s"]):
-        replay.at(float(ts))
-        k = int(np.searchsorted(t, ts - 1e-9))  # the control cycle that received scan u
+    stamps = run["scan_t_s"]
+    for u in range(1, len(stamps)):
+        # the controller reads a scan's map from the next cycle on (costmap.map_latency_cycles =
+        # 1): the cycle that receives scan u still reads the map of the scans up to u − 1
+        replay.at(float(stamps[u - 1]))
+        k = int(np.searchsorted(t, stamps[u] - 1e-9))  # the control cycle that received scan u
         if k >= len(t):
             break
         f_obs = thesis_obstacle_force(replay.costmap, run["scan_pose_odom"][u], k_obs)

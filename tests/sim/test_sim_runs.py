@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -40,6 +41,25 @@ def test_every_builtin_scenario_is_deterministic_and_finite(name: str) -> None:
                 assert np.isfinite(x).all(), key
     assert a.recording["t_s"].size == 250
     assert set(METRIC_KEYS) <= set(a.metrics)
+
+
+def test_the_costmap_thread_changes_no_number_and_the_map_latency_is_one_cycle() -> None:
+    """The thesis force reads the map of the previous cycle's scans, whether the costmap update
+    runs in its thread or inline (bit-identical); a synchronous map (latency 0) gives another run."""
+    sc = load_scenario("frontal").with_duration(10.0)  # the box is in the window from about 8 s
+
+    def run(**costmap: object) -> Result:
+        base = ControllerParams()
+        params = dataclasses.replace(base, costmap=dataclasses.replace(base.costmap, **costmap))
+        return run_scenario(sc, params, seed=3, record_scans=False)
+
+    threaded, inline, synchronous = run(), run(update_thread=False), run(map_latency_cycles=0)
+    f_obs = threaded.recording["wrench_obs"]
+    assert np.count_nonzero(f_obs[:, 0]) > 50  # the box pushed back
+    for key in threaded.recording.arrays:
+        if key not in NON_DETERMINISTIC_KEYS:
+            assert np.array_equal(threaded.recording[key], inline.recording[key]), key
+    assert not np.array_equal(f_obs, synchronous.recording["wrench_obs"])
 
 
 def test_frontal_stops_short_of_the_box_while_the_pull_persists(

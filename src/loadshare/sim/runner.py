@@ -14,6 +14,7 @@ The recording and its keys are described in :mod:`loadshare.sim.recording`. With
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 import os
@@ -314,6 +315,11 @@ def run_scenario(
     interrupted = True
     wall0 = time.perf_counter()
     setup_s = wall0 - setup0
+    # The loop makes almost no reference cycles (93 objects in the 55 s of `corner`): refcounting
+    # frees its garbage, and the cyclic collector's passes over the young objects would only cost
+    # time (≈ 5 % of the run). Paused for the loop, re-enabled after.
+    gc_enabled = gc.isenabled()
+    gc.disable()
     try:
         for k in range(n_ticks):
             inputs = sim.inputs()
@@ -389,6 +395,9 @@ def run_scenario(
         interrupted = False
     finally:
         wall = time.perf_counter() - wall0
+        if gc_enabled:
+            gc.enable()
+        controller.close()  # the costmap's update thread
         arrays = rec.finish(sc.sensors.scan_beams)
         meta = _meta(sc, params, seed, sim)
         if sim.rear_lidar is not None:
@@ -431,6 +440,7 @@ def measure_realtime_factor(
     *,
     duration_s: float | None = None,
     seed: int = 0,
+    controller_params: ControllerParams | None = None,
 ) -> dict[str, float]:
     """Run a scenario and report its real-time factor and where the wall time went.
 
@@ -442,7 +452,7 @@ def measure_realtime_factor(
     sc = load_scenario(scenario)
     if duration_s is not None:
         sc = sc.with_duration(duration_s)
-    r = run_scenario(sc, seed=seed, record_scans=False)
+    r = run_scenario(sc, controller_params, seed=seed, record_scans=False)
     t = r.timings
     sim_time = float(r.metrics["duration_s"])
     return {

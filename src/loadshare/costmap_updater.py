@@ -1,0 +1,398 @@
+"""The costmap's map-update thread: each scan's update runs beside the control cycle.
+
+On the robot, costmap_2d updates its layered costmap in a thread of its own
+(``update_frequency``, 60 Hz in the thesis' Table 6.2) and the controller reads the last map that
+thread finished, so the map lags the scan by up to a period of that thread. loadshare fixes the lag
+at exactly one control period (``CostmapParams.map_latency_cycles = 1``, the default): the update
+of a scan starts in the control cycle the scan arrives and its map is read from the next cycle on.
+Because the controller waits for the update before it reads the map, the lag does not depend on
+when the thread runs: a run gives the same numbers, to the bit, with the update in the thread
+(``CostmapParams.update_thread``, default true) or inline. ``map_latency_cycles = 0`` is the
+synchronous map: updated and read in the same cycle (no overlap, the thread is not used).
+
+Two costmaps: the *live* one, which the update writes, and the *published* one
+(:attr:`CostmapUpdater.costmap`), a copy taken when an update is collected. The controller (and a
+ROS node publishing the map) read only the published one; nobody reads the live one while an
+update runs.
+
+The thread never holds the GIL: it runs one compiled loop (:func:`_serve`) that waits on a POSIX
+semaphore, runs :func:`loadshare.costmap_kernels.update_map` on the live costmap's arrays and
+posts a second semaphore. A Python thread would take the GIL on every wake-up and stall the
+control cycle each time (measured: slower than no thread at all on this 2-core machine). Where
+POSIX semaphores are missing (macOS has no ``sem_init``) the update runs inline, with the same
+numbers.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+import threading
+import time
+import weakref
+from collections.abc import Sequence
+from typing import Any
+
+import numba
+import numba.experimental.function_type  # first-class C functions in kernels (registers typeof)
+import numpy as np
+from numba import types
+from numpy.typing import ArrayLike, NDArray
+
+from loadshare.costmap import Costmap, ScanProjection, UpdateJob
+from loadshare.costmap_kernels import project_points, update_map
+from loadshare.io_types import ScanInput
+from loadshare.params import CostmapParams
+
+_SEM_BYTES = 64  # glibc's sem_t is 32 bytes on 64-bit Linux; room to spare
+_RUN, _STOP = 1, 0
+_WAIT_SLICE_S = 0.1  # [s] how often a waiting controller checks that the thread is alive
+_WAIT_SPIN_S = 0.002  # [s] how long a waiting controller polls before it sleeps
+# When updates come less than _SPIN_NS apart (a simulation faster than real time), the thread
+# keeps polling for the next one for _SPIN_NS after each, yielding the core to any other runnable
+# thread between polls, before it sleeps on the semaphore: waking a sleeping thread costs the
+# poster (the control cycle) 20–60 µs on this machine, measured. On a robot (a scan every 25 ms)
+# it does not poll: it sleeps and is woken once per scan.
+_SPIN_NS = 3_000_000
+_CLOCK_MONOTONIC = 1
+
+
+class _CFunction(types.WrapperAddressProtocol):
+    """A C function that compiled code calls through its address (``int f(intptr)`` by default)."""
+
+    def __init__(self, fn: Any, signature: Any = None) -> None:
+        address = ctypes.cast(fn, ctypes.c_void_p).value
+        assert address is not None
+        self._address = int(address)
+        self._signature = signature if signature is not None else types.intc(types.intp)
+
+    def __wrapper_address__(self) -> int:
+        return self._address
+
+    def signature(self) -> Any:
+        return self._signature
+
+
+class _Timespec(ctypes.Structure):
+    _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
+
+
+class _Libc:
+    """The libc functions of the update thread: POSIX semaphores, ``sched_yield``,
+    ``clock_gettime`` (callable from Python through ctypes, and from compiled code: ``*_c``)."""
+
+    def __init__(self, libc: ctypes.CDLL) -> None:
+        self.init = libc.sem_init
+        self.init.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_uint]
+        self.init.restype = ctypes.c_int
+        self.post = libc.sem_post
+        self.trywait = libc.sem_trywait
+        self.timedwait = libc.sem_timedwait
+        for fn in (self.post, self.trywait):
+            fn.argtypes = [ctypes.c_void_p]
+            fn.restype = ctypes.c_int
+        self.timedwait.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Timespec)]
+        self.timedwait.restype = ctypes.c_int
+        self.sched_yield = libc.sched_yield
+        self.sched_yield.argtypes = []
+        self.sched_yield.restype = ctypes.c_int
+        self.wait_c = _CFunction(libc.sem_wait)
+        self.trywait_c = _CFunction(libc.sem_trywait)
+        self.post_c = _CFunction(libc.sem_post)
+        self.yield_c = _CFunction(libc.sched_yield, types.intc())
+        self.clock_c = _CFunction(libc.clock_gettime, types.intc(types.intc, types.intp))
+
+    @staticmethod
+    def load() -> _Libc | None:
+        """libc, or None where its semaphores do not work (macOS has no ``sem_init``)."""
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+            funcs = _Libc(libc)
+            probe = np.zeros(_SEM_BYTES, dtype=np.uint8)
+            if funcs.init(probe.ctypes.data, 0, 0) != 0:
+                return None
+        except (OSError, AttributeError):
+            return None
+        return funcs
+
+
+_LIBC = _Libc.load()
+
+
+@numba.njit(cache=True, nogil=True)
+def _serve(wait, trywait, post, sched_yield, clock_gettime,  # type: ignore[no-untyped-def]
+           go: int, done: int, control: NDArray[np.int64], clock: NDArray[np.int64],
+           clock_address: int,
+           layer: NDArray[np.uint8], master: NDArray[np.uint8],
+           last_bounds: NDArray[np.float64], ray_seen: NDArray[np.bool_], footprint: NDArray[np.float64],
+           queue_costs: NDArray[np.uint8], ranges: NDArray[np.float32],
+           cos_sin: NDArray[np.float64], scans: NDArray[np.float64], points: NDArray[np.float64],
+           observations: NDArray[np.float64], job_f: NDArray[np.float64],
+           job_i: NDArray[np.int64], res: float, raytrace_range_m: float,
+           cell_raytrace_range: int, sq_obstacle_range: float, clear_footprint: bool,
+           inflation_radius_m: float, cell_inflation_radius: int) -> None:  # pragma: no cover
+    """The thread's whole life: wait for ``go`` (polling for ``control[1]`` ns when the last two
+    jobs came less than that apart, then sleeping);
+    project the job's scans (:func:`project_points`, as :meth:`Costmap.project_scan` does) into
+    ``points`` and ``observations``; run the update; post ``done``. Returns when ``control[0]``
+    is ``_STOP``. A wait a signal interrupts is repeated.
+
+    ``scans`` rows (one per scan, ``job_i[3]`` of them): beam count, then the 8 trailing
+    arguments of :func:`project_points` (float32 values and the flag, held in double), then the
+    laser position x, y [m] in odom; ``ranges[k]`` and ``cos_sin[k]`` hold scan k's beams.
+    """
+    spin_ns = control[1]
+    gap_ns = spin_ns + 1  # between the last two jobs' starts: none yet
+    last_start_ns = -1
+    while True:
+        clock_gettime(np.intc(_CLOCK_MONOTONIC), clock_address)
+        now_ns = clock[0] * 1_000_000_000 + clock[1]
+        # poll only while jobs come faster than the window (a simulation faster than real time)
+        spin_until = now_ns + spin_ns if gap_ns <= spin_ns else now_ns
+        while trywait(go) != 0:
+            clock_gettime(np.intc(_CLOCK_MONOTONIC), clock_address)
+            if clock[0] * 1_000_000_000 + clock[1] < spin_until:
+                sched_yield()
+            else:
+                while wait(go) != 0:
+                    pass
+                break
+        if control[0] == 0:
+            return
+        clock_gettime(np.intc(_CLOCK_MONOTONIC), clock_address)
+        now_ns = clock[0] * 1_000_000_000 + clock[1]
+        if last_start_ns >= 0:
+            gap_ns = now_ns - last_start_ns
+        last_start_ns = now_ns
+        start = 0
+        for k in range(job_i[3]):
+            n = int(scans[k, 0])
+            pts = project_points(ranges[k, :n], cos_sin[k, :n], np.float32(scans[k, 1]),
+                                 np.float32(scans[k, 2]), scans[k, 3] != 0.0,
+                                 np.float32(scans[k, 4]), np.float32(scans[k, 5]),
+                                 np.float32(scans[k, 6]), np.float32(scans[k, 7]),
+                                 np.float32(scans[k, 8]))
+            m = pts.shape[0]
+            for i in range(m):
+                points[start + i, 0] = pts[i, 0]
+                points[start + i, 1] = pts[i, 1]
+            observations[k, 0] = start
+            observations[k, 1] = start + m
+            observations[k, 2] = scans[k, 9]
+            observations[k, 3] = scans[k, 10]
+            observations[k, 4] = 1.0  # a scan clears and marks
+            observations[k, 5] = 1.0
+            start += m
+        update_map(layer, master, last_bounds, ray_seen, footprint, queue_costs, points,
+                   observations, job_f, job_i, res, raytrace_range_m, cell_raytrace_range,
+                   sq_obstacle_range, clear_footprint, inflation_radius_m, cell_inflation_radius)
+        post(done)
+
+
+def _stop_thread(lib: _Libc, semaphores: NDArray[np.uint8], control: NDArray[np.int64],
+                 thread: threading.Thread) -> None:
+    control[0] = _STOP
+    lib.post(semaphores.ctypes.data)
+    thread.join(timeout=5.0)
+
+
+class _UpdateThread:
+    """One thread running updates of one live costmap, with buffers for the jobs' scans."""
+
+    def __init__(self, live: Costmap, lib: _Libc, n_beams: int, n_scans: int) -> None:
+        self._libc = lib
+        self._semaphores = np.zeros(2 * _SEM_BYTES, dtype=np.uint8)
+        self._go = self._semaphores.ctypes.data
+        self._done = self._go + _SEM_BYTES
+        if lib.init(self._go, 0, 0) != 0 or lib.init(self._done, 0, 0) != 0:
+            raise OSError(ctypes.get_errno(), "sem_init failed")
+        self._control = np.array([_RUN, _SPIN_NS], dtype=np.int64)  # command, spin window [ns]
+        self._clock = np.zeros(2, dtype=np.int64)  # struct timespec (tv_sec, tv_nsec)
+        self._ranges = np.zeros((n_scans, n_beams), dtype=np.float32)
+        self._cos_sin = np.zeros((n_scans, n_beams, 2))
+        self._cos_sin_key: list[tuple[int, float, float] | None] = [None] * n_scans
+        self._scans = np.zeros((n_scans, 11))
+        self._points = np.zeros((n_scans * n_beams, 2))
+        self._observations = np.zeros((n_scans, 6))
+        self._job_f = np.zeros(6)
+        self._job_i = np.zeros(4, dtype=np.int64)
+        self.pid = os.getpid()
+        self._thread = threading.Thread(
+            target=_serve,
+            args=(lib.wait_c, lib.trywait_c, lib.post_c, lib.yield_c, lib.clock_c, self._go,
+                  self._done, self._control, self._clock, self._clock.ctypes.data,
+                  *live.kernel_arrays(), self._ranges, self._cos_sin, self._scans, self._points,
+                  self._observations, self._job_f, self._job_i, *live.kernel_constants),
+            name="loadshare-costmap",
+            daemon=True,
+        )
+        self._thread.start()
+        self._finalizer = weakref.finalize(
+            self, _stop_thread, lib, self._semaphores, self._control, self._thread
+        )
+
+    def fits(self, scans: Sequence[ScanProjection]) -> bool:
+        n_scans, n_beams = self._ranges.shape
+        return len(scans) <= n_scans and all(sp.ranges.size <= n_beams for sp in scans)
+
+    def start(self, job: UpdateJob, scans: Sequence[ScanProjection]) -> None:
+        """Hand the job to the idle thread (its scans must fit) and return at once.
+
+        Args:
+            job: the update without observations (window origin, robot pose, reinflate).
+            scans: the scans to project, clear and mark with (in this order).
+        """
+        for k, sp in enumerate(scans):
+            n = sp.ranges.size
+            self._ranges[k, :n] = sp.ranges
+            if self._cos_sin_key[k] != sp.key:  # the scan geometry is fixed: copied once
+                self._cos_sin[k, :n] = sp.cos_sin
+                self._cos_sin_key[k] = sp.key
+            self._scans[k, 0] = n
+            self._scans[k, 1:9] = sp.args
+            self._scans[k, 9:11] = sp.origin_odom
+        self._job_f[:] = job.job_f
+        self._job_i[:3] = job.job_i[:3]
+        self._job_i[3] = len(scans)
+        self._libc.post(self._go)
+
+    def wait(self) -> None:
+        """Until the job started last is done.
+
+        Raises:
+            RuntimeError: the thread ended without finishing it (its traceback went to stderr).
+        """
+        lib = self._libc
+        if lib.trywait(self._done) == 0:
+            return
+        # nearly done, as a rule: poll (yielding the core) before sleeping, whose wake-up costs
+        spin_until = time.perf_counter() + _WAIT_SPIN_S
+        while time.perf_counter() < spin_until:
+            lib.sched_yield()
+            if lib.trywait(self._done) == 0:
+                return
+        while True:
+            deadline = time.time() + _WAIT_SLICE_S
+            ts = _Timespec(int(deadline), int((deadline % 1.0) * 1e9))
+            if lib.timedwait(self._done, ctypes.byref(ts)) == 0:
+                return
+            if not self._thread.is_alive():
+                raise RuntimeError(
+                    "costmap update thread ended without finishing the update "
+                    "(its error is printed above); set costmap.update_thread: false to update inline"
+                )
+
+    def stop(self) -> None:
+        self._finalizer()
+
+
+class CostmapUpdater:
+    """The live costmap, its update thread and the published copy the controller reads.
+
+    Args:
+        params: the costmap parameters, including ``map_latency_cycles`` and ``update_thread``.
+    """
+
+    def __init__(self, params: CostmapParams) -> None:
+        self._params = params
+        self._live = Costmap(params)
+        self._published = Costmap(params)
+        self._pending = False
+        self._thread: _UpdateThread | None = None
+        self._libc = _LIBC
+        self._threaded = (
+            params.map_latency_cycles > 0 and params.update_thread and self._libc is not None
+        )
+
+    @property
+    def costmap(self) -> Costmap:
+        """The map to read: the one of the last collected update (do not update it)."""
+        return self._published
+
+    @property
+    def threaded(self) -> bool:
+        """Whether updates run in the map-update thread (else inline, with the same numbers)."""
+        return self._threaded
+
+    @property
+    def pending(self) -> bool:
+        """An update was submitted and not yet collected."""
+        return self._pending
+
+    def submit(self, scans: Sequence[tuple[ScanInput, ArrayLike]], pose_base_odom: ArrayLike) -> None:
+        """Start one update from these scans (front and rear: all clear, then all mark).
+
+        With ``map_latency_cycles = 0`` the update is done and published on return; else it is
+        published by the next :meth:`collect`. A pending update is collected first.
+
+        Args:
+            scans: (scan, pose_laser_odom) pairs, each pose (3,) [m, m, rad] in odom.
+            pose_base_odom: (3,) [m, m, rad] base_link pose in odom.
+
+        Raises:
+            InputError: a pose is not 3 finite numbers (nothing changes then).
+        """
+        self.collect()
+        live = self._live
+        if self._threaded:
+            projections = [live.scan_projection(scan, pose) for scan, pose in scans]
+            job = live.prepare_update(pose_base_odom, ())
+            self._thread_for(projections).start(job, projections)
+        else:
+            observations = [live.project_scan(scan, pose) for scan, pose in scans]
+            live.apply_update(live.prepare_update(pose_base_odom, observations))
+        self._pending = True
+        if self._params.map_latency_cycles == 0:
+            self.collect()
+
+    def collect(self) -> bool:
+        """Publish the pending update (waiting for the thread if it is still running).
+
+        Returns:
+            True if a new map was published.
+
+        Raises:
+            RuntimeError: the update thread died (the map stays the previous one).
+        """
+        if not self._pending:
+            return False
+        if self._threaded:
+            assert self._thread is not None
+            self._thread.wait()
+        self._pending = False
+        self._published.copy_state_from(self._live)
+        return True
+
+    def reset(self) -> None:
+        """Forget the map (both copies); a running update is waited for and dropped."""
+        if self._pending and self._threaded:
+            assert self._thread is not None
+            self._thread.wait()
+        self._pending = False
+        self._live.clear()
+        self._published.clear()
+
+    def close(self) -> None:
+        """Stop the update thread (a later update starts a new one)."""
+        if self._pending:
+            self.collect()
+        if self._thread is not None:
+            self._thread.stop()
+            self._thread = None
+
+    def _thread_for(self, scans: Sequence[ScanProjection]) -> _UpdateThread:
+        """The thread, started on first use, after a fork, or with larger buffers when needed."""
+        thread = self._thread
+        if thread is not None and thread.pid == os.getpid() and thread.fits(scans):
+            return thread
+        if thread is not None:
+            thread.stop()
+        assert self._libc is not None
+        self._thread = _UpdateThread(
+            self._live,
+            self._libc,
+            max([2048, *(sp.ranges.size for sp in scans)]),
+            max(2, len(scans)),
+        )
+        return self._thread
