@@ -19,8 +19,8 @@ The thread never holds the GIL: it runs one compiled loop (:func:`_serve`) that 
 semaphore, runs :func:`loadshare.costmap_kernels.update_map` on the live costmap's arrays and
 posts a second semaphore. A Python thread would take the GIL on every wake-up and stall the
 control cycle each time (measured: slower than no thread at all on this 2-core machine). Where
-POSIX semaphores are missing (macOS has no ``sem_init``) the update runs inline, with the same
-numbers.
+POSIX semaphores are missing (macOS has no ``sem_init``), or numba cannot call C functions through
+their addresses, the update runs inline, with the same numbers (``CostmapUpdater.threaded``).
 """
 
 from __future__ import annotations
@@ -35,7 +35,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numba
-import numba.experimental.function_type  # first-class C functions in kernels (registers typeof)
 import numpy as np
 from numba import types
 from numpy.typing import ArrayLike, NDArray
@@ -105,14 +104,17 @@ class _Libc:
 
     @staticmethod
     def load() -> _Libc | None:
-        """libc, or None where its semaphores do not work (macOS has no ``sem_init``)."""
+        """libc, or None where its semaphores do not work (macOS has no ``sem_init``) or numba
+        cannot call C functions through their address (``numba.experimental.function_type``)."""
         try:
+            import numba.experimental.function_type  # noqa: F401  (registers typeof of _CFunction)
+
             libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
             funcs = _Libc(libc)
             probe = np.zeros(_SEM_BYTES, dtype=np.uint8)
             if funcs.init(probe.ctypes.data, 0, 0) != 0:
                 return None
-        except (OSError, AttributeError):
+        except (ImportError, OSError, AttributeError):
             return None
         return funcs
 
