@@ -133,6 +133,7 @@ def test_non_finite_or_misshapen_commands_are_a_stop_and_a_hold() -> None:
     sim.set_commands(big, Q0, np.zeros(6))
     assert math.hypot(*sim._cmd_base[:2]) == pytest.approx(LimitsParams().base_speed_mps)
     assert sim._cmd_base[2] == -LimitsParams().base_yaw_rate_radps
+    assert big.tolist() == [3.0, 4.0, -9.0]  # clamped in the simulator, not in the caller's array
 
 
 def reference_leader_update(

@@ -341,7 +341,7 @@ class Simulator:
     ) -> None:
         """Take one cycle's commands (non-finite commands are treated as a stop and a hold)."""
         lim = self.limits
-        cmd = np.asarray(twist_base, dtype=float)
+        cmd = np.array(twist_base, dtype=float)  # a copy: the caller's array is not clamped
         if cmd.shape != (3,) or not _all_finite(cmd.tolist()):
             cmd = np.zeros(3)
         speed = math.hypot(cmd[0], cmd[1])
