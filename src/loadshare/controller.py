@@ -5,6 +5,7 @@ Data flow of :meth:`Controller.step` (thesis Fig. 6.1)::
     inputs ─► checks (shape, finiteness, stamps) ─► FK of the measured arm
     wrench ─► tare / gravity / adjoint / deadband / low-pass ─► F_ext (grasp origin, base_link axes)
     scan   ─► rolling-window costmap ─► F_obs = −k_obs ∇U                       (6.1)
+           (updated beside the cycle, read from the next one: costmap_updater.py)
            (or, obstacle.model = field: memory, human mask, footprint field with torque, direction)
     F_ext, F_obs ─► two-mass admittance (ZOH)  ─► virtual base and EE twists    (6.3)–(6.5)
     virtual twists ─► task-priority IK ─► base twist and joint velocities         (6.21)
