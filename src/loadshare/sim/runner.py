@@ -444,6 +444,12 @@ def measure_realtime_factor(
 ) -> dict[str, float]:
     """Run a scenario and report its real-time factor and where the wall time went.
 
+    Args:
+        scenario: a :class:`Scenario` or a built-in name.
+        duration_s: a shorter (or longer) run than the scenario's.
+        seed: the sensor noise seed.
+        controller_params: as for :func:`run_scenario` (thesis defaults when None).
+
     Returns:
         ``sim_realtime_factor`` (simulated / wall time), and the wall-time shares ``controller_s``,
         ``simulator_s`` (physics, sensors, human), ``lidar_s`` (part of the simulator's),
