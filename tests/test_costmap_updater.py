@@ -147,6 +147,7 @@ def test_a_larger_scan_gets_larger_buffers_with_the_same_numbers() -> None:
     threaded = CostmapUpdater(CostmapParams())
     plain = Costmap(CostmapParams())
     pose = np.zeros(3)
+    threads = []
     for n, inc in ((1081, _INCREMENT), (3000, 4.71238898 / 3000), (500, 4.71238898 / 500)):
         for _ in range(3):
             scans = [(_scan(rng.uniform(0.2, 3.0, n).astype(np.float32), increment=inc), pose)]
@@ -154,6 +155,9 @@ def test_a_larger_scan_gets_larger_buffers_with_the_same_numbers() -> None:
             threaded.collect()
             plain.update_from_scans(scans, pose)
             assert _state(threaded.costmap) == _state(plain)
+        threads.append(threaded._thread)
+    # 3000 beams did not fit the first thread's buffers: a second one took over, and kept 500
+    assert threads[0] is not threads[1] and threads[1] is threads[2]
     threaded.close()
 
 

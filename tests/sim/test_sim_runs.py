@@ -43,9 +43,10 @@ def test_every_builtin_scenario_is_deterministic_and_finite(name: str) -> None:
     assert set(METRIC_KEYS) <= set(a.metrics)
 
 
-def test_the_costmap_thread_changes_no_number_and_the_map_latency_is_one_cycle() -> None:
+def test_the_costmap_thread_changes_no_number_and_the_synchronous_map_gives_another_run() -> None:
     """The thesis force reads the map of the previous cycle's scans, whether the costmap update
-    runs in its thread or inline (bit-identical); a synchronous map (latency 0) gives another run."""
+    runs in its thread or inline (bit-identical); a synchronous map (latency 0) gives another run.
+    That the lag is exactly one cycle: tests/report/test_report_with_simulator.py."""
     sc = load_scenario("frontal").with_duration(10.0)  # the box is in the window from about 8 s
 
     def run(**costmap: object) -> Result:
