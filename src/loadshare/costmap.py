@@ -353,6 +353,11 @@ class Costmap:
     to :meth:`update_from_scans`); every clearing observation is traced before any marks.
     """
 
+    # the update state that clear() sets
+    _origin_xy: tuple[float, float]
+    _published: NDArray[np.int8] | None
+    _need_reinflation: bool
+
     def __init__(self, params: CostmapParams) -> None:
         self._params = params
         self._res = params.resolution_m
@@ -361,10 +366,9 @@ class Costmap:
         if self._size_x < 1 or self._size_y < 1:
             raise ParameterError("width_m", (params.width_m, params.height_m),
                                  f"must hold at least one {params.resolution_m} m cell")
-        self._origin_xy = (0.0, 0.0)  # [m] odom corner of cell (0, 0)
         self._layer = np.zeros((self._size_y, self._size_x), dtype=np.uint8)  # obstacle layer
         self._master = np.zeros((self._size_y, self._size_x), dtype=np.uint8)
-        self._published: NDArray[np.int8] | None = None
+        self._last_bounds = np.zeros(4)  # [m] the last update's obstacle bounds
         self._translation = _translation_table()
         self._footprint = costmap_footprint(params.footprint_m, params.footprint_padding_m)
         self._inscribed, self._circumscribed = footprint_radii(self._footprint)
@@ -376,12 +380,11 @@ class Costmap:
         zero = np.flatnonzero(self._cost_by_sq_distance == 0)
         n_bins = int(zero[0]) if zero.size else self._cost_by_sq_distance.size
         self._queue_costs = np.ascontiguousarray(self._cost_by_sq_distance[:n_bins])
-        self._need_reinflation = True
-        self._last_bounds = np.array([-_FLT_MAX, -_FLT_MAX, _FLT_MAX, _FLT_MAX])  # [m] last bounds
         self._half_size_m = (self.size_m[0] / 2, self.size_m[1] / 2)
         self._sq_obstacle_range = params.obstacle_range_m * params.obstacle_range_m
         self._cos_sin_cache: dict[tuple[int, float, float], NDArray[np.float64]] = {}
         self._ray_seen = np.zeros(self._size_x * self._size_y, dtype=np.bool_)  # clear_rays scratch
+        self.clear()
 
     # ---------------------------------------------------------------------------------- views
     @property
@@ -616,7 +619,7 @@ class Costmap:
 
     def clear(self) -> None:
         """Back to the state of a new costmap, in place (the arrays stay the same objects)."""
-        self._origin_xy = (0.0, 0.0)
+        self._origin_xy = (0.0, 0.0)  # [m] odom corner of cell (0, 0)
         self._layer.fill(FREE_SPACE)
         self._master.fill(FREE_SPACE)
         self._published = None

@@ -160,7 +160,7 @@ def _serve(wait, trywait, post, sched_yield, clock_gettime,  # type: ignore[no-u
                 while wait(go) != 0:
                     pass
                 break
-        if control[0] == 0:
+        if control[0] == _STOP:
             return
         clock_gettime(np.intc(_CLOCK_MONOTONIC), clock_address)
         now_ns = clock[0] * 1_000_000_000 + clock[1]
