@@ -82,3 +82,6 @@ def test_bench_json_has_every_spec_key() -> None:
                 "ros_latency_ms_p99"):
         assert key in figures
     assert figures["control_step_us_p50"] > 0 and figures["costmap_update_ms_p50"] > 0
+    # issue 16: the defaults' step printed against the thesis chain measured in the same run
+    ratio = figures["control_step_us_p50"] / figures["control_step_no_safety_us_p50"]
+    assert figures["control_step_over_thesis_p50"] == pytest.approx(ratio, rel=1e-12)

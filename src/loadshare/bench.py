@@ -68,7 +68,10 @@ def bench_control_step(n: int = 2000) -> dict[str, float]:
         ),
     )
     return {"control_step_us_p50": full[0], "control_step_us_p99": full[1],
-            "control_step_no_safety_us_p50": bare[0], "control_step_no_safety_us_p99": bare[1]}
+            "control_step_no_safety_us_p50": bare[0], "control_step_no_safety_us_p99": bare[1],
+            # issue 16: the defaults against the thesis chain, measured in this run
+            "control_step_over_thesis_p50": full[0] / bare[0],
+            "control_step_over_thesis_p99": full[1] / bare[1]}
 
 
 def _control_step_samples(n: int, params: ControllerParams) -> tuple[float, float]:
@@ -157,24 +160,33 @@ def bench_field(n: int = 300) -> dict[str, float]:
 def bench_simulator(repeats: int = 3) -> dict[str, Any]:
     """Real-time factor of ``corner`` (LIDAR 40 Hz, controller 100 Hz) and where the time goes.
 
-    The median of ``repeats`` runs with the defaults (the costmap updated in its thread, read one
-    cycle late) and, alternating with them, of runs with the synchronous map
-    (``costmap.map_latency_cycles = 0``: the update inside the control cycle, no overlap):
-    ``sim_corner_synchronous_realtime_factor``. The shares are those of the median default run.
+    ``sim_realtime_factor`` is the median of ``repeats`` runs with **the defaults** (field model,
+    safety layer on, variable admittance: the scenario file's thesis pins dropped), issue 16's figure.
+    Alternating with them: the file as written (the thesis' controller: thesis model, layer off,
+    ``sim_corner_thesis_realtime_factor``) and the same with the synchronous map
+    (``costmap.map_latency_cycles = 0``: the update inside the control cycle, no overlap;
+    ``sim_corner_synchronous_realtime_factor``). ``sim_corner_defaults_over_thesis`` is the ratio of
+    the two medians. The time shares are those of the median default run.
     """
     import dataclasses
 
     from loadshare.sim.runner import measure_realtime_factor
+    from loadshare.sim.scenario import load_scenario
 
+    thesis_file = load_scenario("corner")
+    defaults = dataclasses.replace(thesis_file, controller_overrides={})
     base = ControllerParams()
     synchronous = dataclasses.replace(
         base, costmap=dataclasses.replace(base.costmap, map_latency_cycles=0)
     )
-    runs, sync_rtf = [], []
+    for warm_up in (defaults, thesis_file):  # compile (or load) the kernels off the clock
+        measure_realtime_factor(warm_up, duration_s=0.5)
+    runs, thesis_rtf, sync_rtf = [], [], []
     for _ in range(repeats):
-        runs.append(measure_realtime_factor("corner"))
+        runs.append(measure_realtime_factor(defaults))
+        thesis_rtf.append(measure_realtime_factor(thesis_file)["sim_realtime_factor"])
         sync_rtf.append(
-            measure_realtime_factor("corner", controller_params=synchronous)["sim_realtime_factor"]
+            measure_realtime_factor(thesis_file, controller_params=synchronous)["sim_realtime_factor"]
         )
     runs.sort(key=lambda f: f["sim_realtime_factor"])
     figures = runs[len(runs) // 2]
@@ -182,7 +194,12 @@ def bench_simulator(repeats: int = 3) -> dict[str, Any]:
         k if k == "sim_realtime_factor" else f"sim_corner_{k}": v for k, v in figures.items()
     }
     out["sim_corner_realtime_factor_runs"] = [round(f["sim_realtime_factor"], 2) for f in runs]
+    out["sim_corner_thesis_realtime_factor"] = float(np.median(thesis_rtf))
+    out["sim_corner_thesis_realtime_factor_runs"] = [round(r, 2) for r in thesis_rtf]
     out["sim_corner_synchronous_realtime_factor"] = float(np.median(sync_rtf))
+    out["sim_corner_defaults_over_thesis"] = (
+        out["sim_realtime_factor"] / out["sim_corner_thesis_realtime_factor"]
+    )
     return out
 
 
