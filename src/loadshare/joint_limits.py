@@ -14,22 +14,13 @@ The IK used ``joint_speed · d / (m − d)`` until issue 15: full speed already 
 m/2 and m the IK asked for speeds the limiter then cut, with its one factor for every joint, and
 the grasp left its path; near the limit the two agree to first order
 (``tests/test_limits.py::test_the_ik_and_the_limiter_agree_on_the_speed_toward_a_near_limit``).
+
+The formula is compiled (numba, :mod:`loadshare._joint_limits_kernels`), so that the compiled IK
+and limiter call it; :func:`speed_fraction_toward_limit` is that function.
 """
 
 from __future__ import annotations
 
-import numba
+from loadshare._joint_limits_kernels import speed_fraction_toward_limit
 
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def speed_fraction_toward_limit(
-    distance_rad: float, margin_rad: float
-) -> float:  # pragma: no cover (compiled)
-    """clip(d / m, 0, 1): the share of the joint speed allowed toward a limit ``distance_rad`` away.
-
-    With ``margin_rad`` ≤ 0: 1 short of the limit, 0 at or beyond it. (A fraction rather than the
-    speed, so that a caller's ``-speed · f`` keeps the sign of a NaN as it always had.)
-    """
-    if margin_rad > 0.0:
-        return min(max(distance_rad / margin_rad, 0.0), 1.0)
-    return 1.0 if distance_rad > 0.0 else 0.0
+__all__ = ["speed_fraction_toward_limit"]

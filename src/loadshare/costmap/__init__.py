@@ -4,7 +4,8 @@
   cost values and their published translation;
 * :mod:`loadshare.costmap._grid_kernels`: the grid's compiled update loops (numba);
 * :mod:`loadshare.costmap.updater`: :class:`CostmapUpdater`, the map-update thread that runs each
-  scan's update beside the control cycle (``docs/costmap.md``).
+  scan's update beside the control cycle (``docs/costmap.md``);
+* :mod:`loadshare.costmap._updater_kernels`: the thread's compiled loop (numba).
 """
 
 from loadshare.costmap.grid import (

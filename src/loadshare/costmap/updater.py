@@ -15,9 +15,10 @@ Two costmaps: the *live* one, which the update writes, and the *published* one
 ROS node publishing the map) read only the published one; nobody reads the live one while an
 update runs.
 
-The thread never holds the GIL: it runs one compiled loop (:func:`_serve`) that waits on a POSIX
-semaphore, runs :func:`loadshare.costmap._grid_kernels.update_map` on the live costmap's arrays and
-posts a second semaphore. A Python thread would take the GIL on every wake-up and stall the
+The thread never holds the GIL: it runs one compiled loop
+(:func:`loadshare.costmap._updater_kernels.serve`) that waits on a POSIX semaphore, runs
+:func:`loadshare.costmap._grid_kernels.update_map` on the live costmap's arrays and posts a
+second semaphore. A Python thread would take the GIL on every wake-up and stall the
 control cycle each time (measured: slower than no thread at all on this 2-core machine). Where
 POSIX semaphores are missing (macOS has no ``sem_init``), or numba cannot call C functions through
 their addresses, the update runs inline, with the same numbers (``CostmapUpdater.threaded``).
@@ -34,18 +35,16 @@ import weakref
 from collections.abc import Sequence
 from typing import Any
 
-import numba
 import numpy as np
 from numba import types
 from numpy.typing import ArrayLike, NDArray
 
-from loadshare.costmap._grid_kernels import project_points, update_map
+from loadshare.costmap._updater_kernels import RUN, STOP, serve
 from loadshare.costmap.grid import Costmap, ScanProjection, UpdateJob
 from loadshare.io_types import ScanInput
 from loadshare.params import CostmapParams
 
 _SEM_BYTES = 64  # glibc's sem_t is 32 bytes on 64-bit Linux; room to spare
-_RUN, _STOP = 1, 0
 _WAIT_SLICE_S = 0.1  # [s] how often a waiting controller checks that the thread is alive
 _WAIT_SPIN_S = 0.002  # [s] how long a waiting controller polls before it sleeps
 # When updates come less than _SPIN_NS apart (a simulation faster than real time), the thread
@@ -54,7 +53,6 @@ _WAIT_SPIN_S = 0.002  # [s] how long a waiting controller polls before it sleeps
 # poster (the control cycle) 20–60 µs on this machine, measured. On a robot (a scan every 25 ms)
 # it does not poll: it sleeps and is woken once per scan.
 _SPIN_NS = 3_000_000
-_CLOCK_MONOTONIC = 1
 
 
 class _CFunction(types.WrapperAddressProtocol):
@@ -122,79 +120,9 @@ class _Libc:
 _LIBC = _Libc.load()
 
 
-@numba.njit(cache=True, nogil=True)
-def _serve(wait, trywait, post, sched_yield, clock_gettime,  # type: ignore[no-untyped-def]
-           go: int, done: int, control: NDArray[np.int64], clock: NDArray[np.int64],
-           clock_address: int,
-           layer: NDArray[np.uint8], master: NDArray[np.uint8],
-           last_bounds: NDArray[np.float64], ray_seen: NDArray[np.bool_], footprint: NDArray[np.float64],
-           queue_costs: NDArray[np.uint8], ranges: NDArray[np.float32],
-           cos_sin: NDArray[np.float64], scans: NDArray[np.float64], points: NDArray[np.float64],
-           observations: NDArray[np.float64], job_f: NDArray[np.float64],
-           job_i: NDArray[np.int64], res: float, raytrace_range_m: float,
-           cell_raytrace_range: int, sq_obstacle_range: float, clear_footprint: bool,
-           inflation_radius_m: float, cell_inflation_radius: int) -> None:  # pragma: no cover
-    """The thread's whole life: wait for ``go`` (polling for ``control[1]`` ns when the last two
-    jobs came less than that apart, then sleeping);
-    project the job's scans (:func:`project_points`, as :meth:`Costmap.project_scan` does) into
-    ``points`` and ``observations``; run the update; post ``done``. Returns when ``control[0]``
-    is ``_STOP``. A wait a signal interrupts is repeated.
-
-    ``scans`` rows (one per scan, ``job_i[3]`` of them): beam count, then the 8 trailing
-    arguments of :func:`project_points` (float32 values and the flag, held in double), then the
-    laser position x, y [m] in odom; ``ranges[k]`` and ``cos_sin[k]`` hold scan k's beams.
-    """
-    spin_ns = control[1]
-    gap_ns = spin_ns + 1  # between the last two jobs' starts: none yet
-    last_start_ns = -1
-    while True:
-        clock_gettime(np.intc(_CLOCK_MONOTONIC), clock_address)
-        now_ns = clock[0] * 1_000_000_000 + clock[1]
-        # poll only while jobs come faster than the window (a simulation faster than real time)
-        spin_until = now_ns + spin_ns if gap_ns <= spin_ns else now_ns
-        while trywait(go) != 0:
-            clock_gettime(np.intc(_CLOCK_MONOTONIC), clock_address)
-            if clock[0] * 1_000_000_000 + clock[1] < spin_until:
-                sched_yield()
-            else:
-                while wait(go) != 0:
-                    pass
-                break
-        if control[0] == _STOP:
-            return
-        clock_gettime(np.intc(_CLOCK_MONOTONIC), clock_address)
-        now_ns = clock[0] * 1_000_000_000 + clock[1]
-        if last_start_ns >= 0:
-            gap_ns = now_ns - last_start_ns
-        last_start_ns = now_ns
-        start = 0
-        for k in range(job_i[3]):
-            n = int(scans[k, 0])
-            pts = project_points(ranges[k, :n], cos_sin[k, :n], np.float32(scans[k, 1]),
-                                 np.float32(scans[k, 2]), scans[k, 3] != 0.0,
-                                 np.float32(scans[k, 4]), np.float32(scans[k, 5]),
-                                 np.float32(scans[k, 6]), np.float32(scans[k, 7]),
-                                 np.float32(scans[k, 8]))
-            m = pts.shape[0]
-            for i in range(m):
-                points[start + i, 0] = pts[i, 0]
-                points[start + i, 1] = pts[i, 1]
-            observations[k, 0] = start
-            observations[k, 1] = start + m
-            observations[k, 2] = scans[k, 9]
-            observations[k, 3] = scans[k, 10]
-            observations[k, 4] = 1.0  # a scan clears and marks
-            observations[k, 5] = 1.0
-            start += m
-        update_map(layer, master, last_bounds, ray_seen, footprint, queue_costs, points,
-                   observations, job_f, job_i, res, raytrace_range_m, cell_raytrace_range,
-                   sq_obstacle_range, clear_footprint, inflation_radius_m, cell_inflation_radius)
-        post(done)
-
-
 def _stop_thread(lib: _Libc, semaphores: NDArray[np.uint8], control: NDArray[np.int64],
                  thread: threading.Thread) -> None:
-    control[0] = _STOP
+    control[0] = STOP
     lib.post(semaphores.ctypes.data)
     thread.join(timeout=5.0)
 
@@ -209,7 +137,7 @@ class _UpdateThread:
         self._done = self._go + _SEM_BYTES
         if lib.init(self._go, 0, 0) != 0 or lib.init(self._done, 0, 0) != 0:
             raise OSError(ctypes.get_errno(), "sem_init failed")
-        self._control = np.array([_RUN, _SPIN_NS], dtype=np.int64)  # command, spin window [ns]
+        self._control = np.array([RUN, _SPIN_NS], dtype=np.int64)  # command, spin window [ns]
         self._clock = np.zeros(2, dtype=np.int64)  # struct timespec (tv_sec, tv_nsec)
         self._ranges = np.zeros((n_scans, n_beams), dtype=np.float32)
         self._cos_sin = np.zeros((n_scans, n_beams, 2))
@@ -221,7 +149,7 @@ class _UpdateThread:
         self._job_i = np.zeros(4, dtype=np.int64)
         self.pid = os.getpid()
         self._thread = threading.Thread(
-            target=_serve,
+            target=serve,
             args=(lib.wait_c, lib.trywait_c, lib.post_c, lib.yield_c, lib.clock_c, self._go,
                   self._done, self._control, self._clock, self._clock.ctypes.data,
                   *live.kernel_arrays(), self._ranges, self._cos_sin, self._scans, self._points,

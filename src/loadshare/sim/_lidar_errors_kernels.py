@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from loadshare.arrays import FloatArray
-from loadshare.sim.planar_raycast import VERTICAL_TOL, cast_fan, vertical_prism_sections
+from loadshare.sim._planar_raycast_kernels import VERTICAL_TOL, cast_fan, vertical_prism_sections
 
 
 @numba.njit(cache=True, nogil=True)
@@ -182,7 +182,7 @@ def mix_planar(
 ) -> bool:  # pragma: no cover (compiled)
     """Mixed pixels by the planar cast: each edge beam's sub-rays cast as a small fan against the
     scan plane's cross-sections and blended, in place. False (nothing changed) when the planar
-    cast is not exact here (see :func:`loadshare.sim.planar_raycast.cast_lidar_planar`)."""
+    cast is not exact here (see :func:`loadshare.sim._planar_raycast_kernels.cast_lidar_planar`)."""
     if not (abs(laser_xmat[6]) <= VERTICAL_TOL and abs(laser_xmat[7]) <= VERTICAL_TOL):
         return False
     yaw = math.atan2(laser_xmat[3], laser_xmat[0])

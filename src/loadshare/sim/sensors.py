@@ -52,6 +52,11 @@ from loadshare.errors import ParameterError
 from loadshare.io_types import JointStateInput, OdometryInput, ScanInput, WrenchInput
 from loadshare.params import Vec3, require_bool, require_choice, require_scalar, require_vector
 from loadshare.sim._lidar_errors_kernels import blend_rows, finish_beams, mix_planar, single_beams
+from loadshare.sim._planar_raycast_kernels import (
+    SECTION_FIELDS,
+    cast_lidar_planar,
+    fan_directions,
+)
 from loadshare.sim.lidar_errors import (
     LIDAR_STRESS_SETTING,
     MIN_POWER_RANGE_M,
@@ -61,12 +66,7 @@ from loadshare.sim.lidar_errors import (
     edge_beams,
     subray_offsets,
 )
-from loadshare.sim.planar_raycast import (
-    SECTION_FIELDS,
-    cast_lidar_planar,
-    fan_directions,
-    ray_visible_geoms,
-)
+from loadshare.sim.planar_raycast import ray_visible_geoms
 from loadshare.sim.schema import key, non_negative, positive, require_mapping
 
 __all__ = [
