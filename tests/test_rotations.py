@@ -1,11 +1,22 @@
-"""SO(3) helpers against closed forms and scipy's independent Rotation implementation."""
+"""SO(3) helpers against closed forms and scipy's independent Rotation implementation.
+
+The last section (formerly test_rotations_fast.py) checks the plain-float helpers against their
+implementation before the per-step cost was cut (tests/reference/rotations_reference.py: each
+conversion checked its input again and built an array). Every test feeds both the same seeded random
+inputs — angles at, near and beyond 0 and π, matrices that are rotations only up to rounding,
+matrices that are no rotation at all, quaternions of any norm, views and lists — and asserts
+identical bits and identical errors.
+"""
 
 from __future__ import annotations
 
 import math
+import warnings
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
+from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from loadshare.errors import InputError
@@ -19,6 +30,15 @@ from loadshare.rotations import (
     skew,
     yaw_from_matrix,
     yaw_matrix,
+)
+from reference.rotations_reference import (
+    reference_matrix_from_quat,
+    reference_matrix_from_rotvec,
+    reference_quat_from_matrix,
+    reference_quat_from_rotvec,
+    reference_rotvec_from_matrix,
+    reference_rotvec_from_quat,
+    reference_yaw_from_matrix,
 )
 
 
@@ -143,3 +163,161 @@ def test_malformed_inputs_raise_input_error() -> None:
         matrix_from_rotvec([1.0, 2.0])
     with pytest.raises(InputError, match="R"):
         rotvec_from_matrix(np.full((3, 3), np.nan))
+
+
+# --------------------------------------------------------------------------------------------------
+# equal to the implementation they replaced, bit for bit (tests/reference/rotations_reference.py)
+# --------------------------------------------------------------------------------------------------
+FloatArray = NDArray[np.float64]
+
+
+# --------------------------------------------------------------------------------------------------
+# the comparison with the reference: inputs
+# --------------------------------------------------------------------------------------------------
+def _rotvecs(seed: int) -> Iterator[FloatArray]:
+    """Random axes at random angles, and every angle where a branch of the maths changes."""
+    rng = np.random.default_rng(seed)
+    special = [0.0, 5e-324, 1e-300, 1e-12, 1e-8, 9.999e-5, 1e-4, 1.0001e-4, 1e-3, 1.0]
+    special += [math.pi - d for d in (1e-3, 1e-6, 1e-9, 1e-12, 1e-15, 0.0)]
+    special += [math.pi + 1e-9, 4.0, 2 * math.pi, 7.5, 100.0, 1e6]
+    angles = np.concatenate([rng.uniform(0.0, math.pi, 150), rng.uniform(0.0, 20.0, 50), special])
+    for angle in angles:
+        u = rng.normal(size=3)
+        yield u / np.linalg.norm(u) * angle
+    for i in range(3):  # along a frame axis, both signs, near 0 and π
+        for angle in (0.0, 1e-9, 1e-4, 1.0, math.pi - 1e-9, math.pi, -math.pi):
+            r = np.zeros(3)
+            r[i] = angle
+            yield r
+
+
+def _matrices(seed: int) -> Iterator[ArrayLike]:
+    """Rotations, rotations off by rounding (not orthonormal), exact half turns, and non-rotations."""
+    rng = np.random.default_rng(seed)
+    for r in _rotvecs(seed):
+        R = reference_matrix_from_rotvec(r)
+        yield R
+        yield R + rng.normal(size=(3, 3)) * 10.0 ** rng.uniform(-16, -9)  # non-orthonormal
+        yield (R * (1.0 + 1e-15)).tolist()  # a list, scaled by rounding
+    for _ in range(3):  # exact half turns: Shepperd's diagonal branches
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        yield 2.0 * np.outer(u, u) - np.eye(3)
+    for d in ((1, -1, -1), (-1, 1, -1), (-1, -1, 1), (1, 1, 1), (-1, -1, -1), (0, 0, 0)):
+        yield np.diag(np.array(d, dtype=float))
+    yield np.eye(3, dtype=np.int64)  # integers
+    for _ in range(100):  # any finite matrix, at any scale
+        yield rng.normal(size=(3, 3)) * 10.0 ** rng.uniform(-300, 150)
+    T = np.eye(4)
+    T[:3, :3] = reference_matrix_from_rotvec([0.3, -0.2, 2.9])
+    yield T[:3, :3]  # a non-contiguous view, as the controller passes
+
+
+def _quats(seed: int) -> Iterator[ArrayLike]:
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        q = rng.normal(size=4)
+        yield q * 10.0 ** rng.uniform(-6, 6)
+    yield from ([0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, -1.0], [1.0, 0.0, 0.0, 0.0], [0, 0, 1, 0])
+    yield from ([1e-310, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 1e-11], [1e-200, 1e-200, 0.0, -1.0])
+    yield np.array([0.5, 0.5, 0.5, 0.5])[::-1]  # a negatively strided view
+
+
+def _same_bits(new: object, ref: object) -> bool:
+    if isinstance(ref, float):
+        return isinstance(new, float) and np.float64(new).tobytes() == np.float64(ref).tobytes()
+    assert isinstance(new, np.ndarray) and isinstance(ref, np.ndarray)
+    return new.dtype == ref.dtype and new.shape == ref.shape and new.tobytes() == ref.tobytes()
+
+
+def _outcome(f: Callable[[ArrayLike], object], value: ArrayLike) -> object:
+    """The result of ``f(value)``, or the type and message of what it raised."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # the reference's overflow warnings
+            return f(value)
+    except (InputError, ValueError, TypeError) as exc:
+        return (type(exc), str(exc))
+
+
+# --------------------------------------------------------------------------------------------------
+# the comparison with the reference: tests
+# --------------------------------------------------------------------------------------------------
+def test_exp_of_every_test_rotation_vector_equals_the_reference_bit_for_bit() -> None:
+    for r in _rotvecs(11):
+        for new, ref in (
+            (matrix_from_rotvec, reference_matrix_from_rotvec),
+            (quat_from_rotvec, reference_quat_from_rotvec),
+        ):
+            assert _same_bits(new(r), ref(r)), (new.__name__, r.tolist())
+
+
+def test_log_of_rotations_near_rotations_and_non_rotations_equals_the_reference_bit_for_bit() -> (
+    None
+):
+    for R in _matrices(12):
+        for new, ref in (
+            (rotvec_from_matrix, reference_rotvec_from_matrix),
+            (quat_from_matrix, reference_quat_from_matrix),
+            (yaw_from_matrix, reference_yaw_from_matrix),
+        ):
+            assert _same_bits(new(R), ref(R)), (new.__name__, np.asarray(R).tolist())
+
+
+def test_quaternion_conversions_at_any_norm_and_sign_equal_the_reference_bit_for_bit() -> None:
+    for q in _quats(13):
+        for new, ref in (
+            (matrix_from_quat, reference_matrix_from_quat),
+            (rotvec_from_quat, reference_rotvec_from_quat),
+        ):
+            assert _same_bits(new(q), ref(q)), (new.__name__, np.asarray(q).tolist())
+
+
+def test_the_round_trips_the_controller_runs_equal_the_reference_bit_for_bit() -> None:
+    # the controller's X_des: exp of the virtual error times R_eq, then log against the measurement
+    rng = np.random.default_rng(14)
+    R_eq = reference_matrix_from_quat([0.0, 0.7071067811865476, 0.0, 0.7071067811865476])
+    for r in _rotvecs(15):
+        R_meas = reference_matrix_from_rotvec(r + rng.normal(size=3) * 1e-3)
+        new = rotvec_from_matrix(matrix_from_rotvec(r) @ R_eq @ R_meas.T)
+        ref = reference_rotvec_from_matrix(reference_matrix_from_rotvec(r) @ R_eq @ R_meas.T)
+        assert _same_bits(new, ref), r.tolist()
+
+
+@pytest.mark.parametrize(
+    ("new", "ref", "value"),
+    [
+        (matrix_from_rotvec, reference_matrix_from_rotvec, [0.0, 1.0]),
+        (matrix_from_rotvec, reference_matrix_from_rotvec, [0.0, math.nan, 1.0]),
+        (matrix_from_rotvec, reference_matrix_from_rotvec, [0.0, math.inf, 1.0]),
+        (matrix_from_rotvec, reference_matrix_from_rotvec, ["a", 0.0, 1.0]),
+        (matrix_from_rotvec, reference_matrix_from_rotvec, None),
+        (matrix_from_rotvec, reference_matrix_from_rotvec, [1e200, 0.0, 0.0]),  # θ overflows
+        (quat_from_rotvec, reference_quat_from_rotvec, np.zeros((3, 1))),
+        (quat_from_rotvec, reference_quat_from_rotvec, [1e200, 0.0, 0.0]),
+        (rotvec_from_matrix, reference_rotvec_from_matrix, np.eye(4)),
+        (rotvec_from_matrix, reference_rotvec_from_matrix, np.eye(3).ravel()),
+        (rotvec_from_matrix, reference_rotvec_from_matrix, 1.0),
+        (rotvec_from_matrix, reference_rotvec_from_matrix, [[1, 0, 0], [0, 1, 0], [0, 0, "x"]]),
+        (rotvec_from_matrix, reference_rotvec_from_matrix, np.diag([1.0, math.nan, 1.0])),
+        (rotvec_from_matrix, reference_rotvec_from_matrix, np.diag([1.0, 1.0, -math.inf])),
+        (rotvec_from_matrix, reference_rotvec_from_matrix, np.full((3, 3), 1e308)),  # overflows
+        (rotvec_from_matrix, reference_rotvec_from_matrix, np.full((3, 3), -1.7e308)),
+        (quat_from_matrix, reference_quat_from_matrix, np.zeros((2, 3))),
+        (yaw_from_matrix, reference_yaw_from_matrix, np.full((3, 3), math.nan)),
+        (matrix_from_quat, reference_matrix_from_quat, [0.0, 0.0, 0.0, 0.0]),
+        (matrix_from_quat, reference_matrix_from_quat, np.array([1e-13, 0.0, 0.0, 0.0])),
+        (matrix_from_quat, reference_matrix_from_quat, [0.0, 0.0, 1.0]),
+        (matrix_from_quat, reference_matrix_from_quat, [0.0, 0.0, math.nan, 1.0]),
+        (rotvec_from_quat, reference_rotvec_from_quat, [0.0, 0.0, 0.0, 0.0]),
+        (rotvec_from_quat, reference_rotvec_from_quat, "quat"),
+    ],
+)
+def test_bad_and_overflowing_inputs_fail_with_the_reference_error_and_message(
+    new: Callable[[ArrayLike], object], ref: Callable[[ArrayLike], object], value: ArrayLike
+) -> None:
+    got, expected = _outcome(new, value), _outcome(ref, value)
+    if isinstance(expected, tuple):
+        assert got == expected
+    else:
+        assert _same_bits(got, expected)

@@ -1,16 +1,30 @@
-"""F/T pipeline: adjoint, gravity compensation, deadband, low-pass, saturation vs closed forms."""
+"""F/T pipeline: adjoint, gravity compensation, deadband, low-pass, saturation vs closed forms.
+
+The last section (formerly test_wrench_fast.py) checks the plain-float pipeline against its numpy
+implementation before the per-step cost was cut (tests/reference/wrench_reference.py:
+``ReferenceWrenchPipeline``, ``reference_continuous_deadband``). Both get the same seeded random
+sequences of readings — inside and beyond the deadband, saturated on one axis, NaN and Inf entries,
+exactly zero — at random wrist orientations (rotations, rotations off by rounding, arbitrary
+matrices), lever arms and measured dt (0, negative, jittered, long), for several parameter sets.
+The elementwise stages (tare, gravity, compensation, fault flags) agree bit for bit; the rotation to
+the control frame sums the same products as numpy's ``R @ v``, whose BLAS kernel may add them in
+another order, so the stages after it agree to 1e-12 of the wrench's scale.
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from loadshare.errors import InputError
 from loadshare.params import WrenchParams
 from loadshare.wrench import WrenchPipeline, continuous_deadband
+from reference.wrench_reference import ReferenceWrenchPipeline, reference_continuous_deadband
 
 # no gravity, no deadband, no filter: the pipeline is just the adjoint
 BARE = WrenchParams(
@@ -250,3 +264,156 @@ def test_malformed_inputs_raise_input_error() -> None:
         pipe.process([0.0] * 6, np.eye(2), np.zeros(3), DT)
     with pytest.raises(InputError, match="dt_s"):
         pipe.process([0.0] * 6, np.eye(3), np.zeros(3), math.nan)
+
+
+# --------------------------------------------------------------------------------------------------
+# equal to the numpy implementation it replaced (tests/reference/wrench_reference.py)
+# --------------------------------------------------------------------------------------------------
+FloatArray = NDArray[np.float64]
+TOL = 1e-12
+
+
+# --------------------------------------------------------------------------------------------------
+# the comparison with the reference: helpers
+# --------------------------------------------------------------------------------------------------
+PARAMS = {
+    "thesis": WrenchParams(),
+    "no_filter": WrenchParams(lowpass_cutoff_hz=0.0),
+    "no_payload": WrenchParams(payload_mass_kg=0.0),
+    "no_deadband": WrenchParams(deadband_force_n=0.0, deadband_torque_nm=0.0),
+    "wide_band_fast_filter": WrenchParams(
+        deadband_force_n=20.0, deadband_torque_nm=3.0, lowpass_cutoff_hz=200.0,
+        payload_com_m=(0.03, -0.02, 0.12), saturation_fraction=0.5,
+    ),
+}  # fmt: skip
+
+
+def _same_bits(new: FloatArray, ref: FloatArray) -> bool:
+    return new.dtype == ref.dtype and new.shape == ref.shape and new.tobytes() == ref.tobytes()
+
+
+def _close(new: FloatArray, ref: FloatArray, scale: float) -> bool:
+    """Equal within 1e-12 relative, or 1e-12 of ``scale`` (the inputs' size) near zero."""
+    if not (np.array_equal(np.isnan(new), np.isnan(ref)) and new.shape == ref.shape):
+        return False
+    ok = np.isnan(ref) | (np.abs(new - ref) <= TOL * np.maximum(np.abs(ref), scale))
+    return bool(np.all(ok))
+
+
+def _rotation(rng: np.random.Generator) -> FloatArray:
+    R = Rotation.from_rotvec(rng.normal(size=3) * rng.choice([1e-9, 1.0, 3.0])).as_matrix()
+    kind = rng.integers(4)
+    if kind == 1:  # a rotation off by rounding: not orthonormal
+        R = R + rng.normal(size=(3, 3)) * 1e-15
+    elif kind == 2:  # any matrix at all (the pipeline does not require a rotation)
+        R = rng.normal(size=(3, 3)) * 10.0 ** rng.uniform(-3, 3)
+    T = np.eye(4)
+    T[:3, :3] = R
+    return T[:3, :3]  # a non-contiguous view, as the controller passes
+
+
+def _random_reading(rng: np.random.Generator, limits: FloatArray) -> FloatArray:
+    kind = rng.integers(8)
+    if kind == 0:
+        return np.zeros(6)
+    w = rng.normal(size=6) * limits * rng.choice([1e-4, 1e-2, 0.1, 0.4])
+    if kind == 1:  # saturated on one axis (or exactly at the limit, which is not saturated)
+        i = rng.integers(6)
+        w[i] = limits[i] * rng.choice([-1.0, 1.0]) * rng.choice([1.0, 1.0 + 1e-12, 1.5, 1e6])
+    elif kind == 2:
+        w[rng.integers(6)] = rng.choice([math.nan, math.inf, -math.inf])
+    return w
+
+
+def _dt(rng: np.random.Generator) -> float:
+    return float(rng.choice([0.01 + rng.normal() * 1e-4, 0.0, -0.01, 1e-7, 0.5, 1e3, 0.002]))
+
+
+# --------------------------------------------------------------------------------------------------
+# the comparison with the reference: tests
+# --------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", sorted(PARAMS))
+def test_process_equals_the_reference_over_random_readings_poses_and_dt(name: str) -> None:
+    params = PARAMS[name]
+    rng = np.random.default_rng(sorted(PARAMS).index(name))
+    new, ref = WrenchPipeline(params), ReferenceWrenchPipeline(params)
+    limits = ref._limits.copy()
+    R0 = _rotation(rng)
+    tare_reading = ref.gravity_wrench_ft(R0) + rng.normal(size=6)
+    new.tare(tare_reading, R0)
+    ref.tare(tare_reading, R0)
+    assert _same_bits(new.bias_ft, ref.bias_ft)
+    faults, scale = 0, 0.0
+    for k in range(1500):
+        R = _rotation(rng)
+        r = rng.normal(size=3) * rng.choice([0.0, 0.05, 1.0])
+        w, dt = _random_reading(rng, limits), _dt(rng)
+        got, expected = new.process(w, R, r, dt), ref.process(w, R, r, dt)
+        assert (got.saturated, got.non_finite) == (expected.saturated, expected.non_finite)
+        assert _same_bits(got.raw_compensated, expected.raw_compensated)
+        assert _same_bits(new.gravity_wrench_ft(R), ref.gravity_wrench_ft(R))
+        if not expected.fault:  # the size of the terms R @ v sums (the low-pass remembers it)
+            size = float(np.abs(expected.raw_compensated).max()) * float(np.abs(R).max())
+            scale = max(scale, size * (1.0 + float(np.abs(r).max())))
+        for field in ("wrench_grasp", "wrench_grasp_unfiltered"):
+            a, b = getattr(got, field), getattr(expected, field)
+            assert _close(a, b, scale), (k, field, a.tolist(), b.tolist())
+        faults += got.fault
+        if k % 500 == 499:
+            new.reset()
+            ref.reset()
+            scale = 0.0
+    assert 100 < faults < 1000  # the sequence did exercise the fault path, and not only that
+
+
+def test_the_deadband_is_exactly_zero_inside_the_band_and_equals_the_reference_outside() -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(2000):
+        n = int(rng.integers(0, 8))
+        v = rng.normal(size=n) * 10.0 ** rng.uniform(-5, 5)
+        width = float(rng.choice([0.0, 1e-3, 1.0, 50.0]) * rng.uniform(0.5, 2.0))
+        got, expected = continuous_deadband(v, width), reference_continuous_deadband(v, width)
+        if np.linalg.norm(v) <= width * (1.0 - 1e-12):
+            assert _same_bits(got, expected)  # +0.0 everywhere
+        else:
+            assert _close(got, expected, float(np.abs(v).max(initial=0.0)))
+
+
+def _outcome(call: Callable[[], object]) -> object:
+    try:
+        call()
+    except (InputError, TypeError) as exc:
+        return type(exc), str(exc)
+    return None
+
+
+R_OK, P_OK = np.eye(3), np.zeros(3)
+
+
+@pytest.mark.parametrize(
+    ("method", "args"),
+    [
+        ("process", (np.zeros(5), R_OK, P_OK, 0.01)),
+        ("process", ("abc", R_OK, P_OK, 0.01)),
+        ("process", (np.zeros(6), np.eye(4), P_OK, 0.01)),
+        ("process", (np.zeros(6), [[1, 0, 0], [0, 1, 0], [0, 0, "z"]], P_OK, 0.01)),
+        ("process", (np.zeros(6), R_OK, np.zeros(2), 0.01)),
+        ("process", (np.zeros(6), np.diag([1.0, math.nan, 1.0]), P_OK, 0.01)),
+        ("process", (np.zeros(6), R_OK, [0.0, math.inf, 0.0], 0.01)),
+        ("process", (np.zeros(6), R_OK, P_OK, math.nan)),
+        ("process", (np.zeros(6), R_OK, P_OK, -math.inf)),
+        ("process", (np.zeros(6), R_OK, P_OK, None)),  # math.isfinite raises TypeError
+        ("process", (np.zeros(6), np.diag([1.0, math.nan, 1.0]), P_OK, None)),
+        ("tare", ([0.0, 0.0, math.nan, 0.0, 0.0, 0.0], R_OK)),
+        ("tare", ([0.0, 0.0, 400.0, 0.0, 0.0, 0.0], R_OK)),
+        ("tare", ([0.0, 0.0, 0.0, 0.0, -28.6, 0.0], R_OK)),
+        ("tare", (np.zeros(6), np.eye(2))),
+        ("tare", (np.zeros(7), R_OK)),
+        ("gravity_wrench_ft", (np.zeros((3,)),)),
+    ],
+)
+def test_bad_inputs_fail_with_the_reference_error_and_message(method: str, args: tuple) -> None:
+    new, ref = WrenchPipeline(WrenchParams()), ReferenceWrenchPipeline(WrenchParams())
+    expected = _outcome(lambda: getattr(ref, method)(*args))
+    assert expected is not None
+    assert _outcome(lambda: getattr(new, method)(*args)) == expected
