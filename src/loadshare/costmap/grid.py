@@ -8,7 +8,7 @@ the ROS 1 noetic sources (ros-planning/navigation ``costmap_2d``, ros-perception
 marking, footprint clearing, window shift, update bounds) and the inflation queue run compiled
 (numba, ``error_model="numpy"`` for IEEE division by zero), point by point with the same float32
 and float64 operations in the same order as the formulas below; numba does not contract them to
-FMA. tests/test_costmap_kernels.py checks them bit for bit against a numpy implementation. An
+FMA. tests/test_costmap_grid_kernels.py checks them bit for bit against a numpy implementation. An
 update is split in two: :meth:`Costmap.prepare_update` (Python: checks, the window's new origin, the
 observations packed into arrays) and :meth:`Costmap.apply_update` (one compiled call,
 :func:`loadshare.costmap._grid_kernels.update_map`, that touches the grids), so that the map-update
