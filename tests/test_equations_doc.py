@@ -51,7 +51,9 @@ def test_every_listed_test_exists() -> None:
 def test_the_code_cites_the_specification_in_docs_which_has_every_cited_section() -> None:
     spec = (ROOT / "docs" / "spec.md").read_text()
     sections = set(re.findall(r"^#+ (\d+(?:\.\d+)?)\.? ", spec, re.M))
-    for path in (ROOT / "src" / "loadshare").rglob("*.py"):
+    sources = [*(ROOT / "src" / "loadshare").rglob("*.py"), *(ROOT / "src" / "loadshare").rglob("*.yaml"),
+               *(ROOT / "docs").glob("*.md"), ROOT / "README.md"]
+    for path in sources:
         text = path.read_text()
         assert "SPEC §" not in text, f"{path.name} cites SPEC §: cite docs/spec.md §"
         for section in re.findall(r"docs/spec\.md §(\d+(?:\.\d+)?)", text):

@@ -2,7 +2,7 @@
 # y = 0 up to the corner at x = 6, then x = 6 going up; walls 0.1 m thick and 1.2 m tall. The human
 # walks wide through the turn along the outer wall, as a person carrying a long object does: the
 # robot trails about 2.3 m behind their hand and cuts the corner like a trailer, and the thesis'
-# obstacle force only knows the inscribed circle of the footprint, not its corners (SPEC §8).
+# obstacle force only knows the inscribed circle of the footprint, not its corners (docs/spec.md §8).
 description: "Carried through a 2 m wide corridor with a 90-degree left turn by a walking leader (thesis 7.2.2)."
 duration_s: 55.0
 robot:
