@@ -11,16 +11,17 @@ import numpy as np
 import pytest
 
 from loadshare.controller import Controller
-from loadshare.errors import ParameterError
+from loadshare.errors import LoadshareError, ParameterError
 from loadshare.io_types import JointStateInput, OdometryInput, StatusCode, WrenchInput
 from loadshare.ros.config import NodeConfig, load_node_config
-from loadshare.ros.node_core import ControllerCore
+from loadshare.ros.node_core import ControllerCore, node_setup
 from loadshare.ros2.env import default_config_path
 from loadshare.ros2.parameters import (
     admittance_with,
     config_from_parameters,
     parameter_specs,
 )
+from loadshare.sim.scenario import load_scenario
 from loadshare.synthetic import SyntheticBench
 
 
@@ -155,3 +156,23 @@ def test_a_saturated_tare_reading_is_refused_when_asked(config: NodeConfig) -> N
     ok, message = core.tare()
     assert ok and "mean of 1" in message
     core.controller.close()
+
+
+def test_both_nodes_start_from_the_yaml_with_the_scenario_overrides_and_a_controller_of_it() -> None:
+    path = default_config_path()
+    config, controller = node_setup(path, "")
+    try:
+        assert config == load_node_config(path) and controller.params == config.controller
+    finally:
+        controller.close()
+    config, controller = node_setup(path, "corner")  # pins the thesis' obstacle model, no safety layer
+    try:
+        base = load_node_config(path)
+        assert config.ros == base.ros
+        assert config.controller == load_scenario("corner").controller_params(base.controller)
+        assert config.controller.obstacle.model == "thesis" and not config.controller.safety.enabled
+        assert controller.params == config.controller
+    finally:
+        controller.close()
+    with pytest.raises(LoadshareError, match="scenario"):
+        node_setup(path, "no_such_scenario")

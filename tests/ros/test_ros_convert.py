@@ -16,8 +16,8 @@ from sensor_msgs.msg import JointState, LaserScan
 
 from loadshare.errors import InputError
 from loadshare.io_types import JointStateInput, OdometryInput, ScanInput, WrenchInput
-from loadshare.ros import convert
 from loadshare.ros.config import DEFAULT_JOINT_NAMES
+from loadshare.ros.convert import converter as convert
 
 
 def _wire(msg, cls):  # type: ignore[no-untyped-def]

@@ -22,8 +22,9 @@ from loadshare.controller import Controller
 from loadshare.fuzz import FuzzReport, PromiseChecker
 from loadshare.io_types import StatusCode
 from loadshare.params import ControllerParams
-from loadshare.ros import convert, intake
+from loadshare.ros import intake
 from loadshare.ros.config import DEFAULT_JOINT_NAMES
+from loadshare.ros.convert import converter as convert
 from loadshare.ros.node_inputs import NodeInputs
 from loadshare.ros.status import merge_status
 from loadshare.ros.tare import TareRequests

@@ -28,8 +28,8 @@ from std_srvs.srv import SetBool, Trigger  # noqa: E402
 from loadshare.io_types import ScanInput  # noqa: E402
 from loadshare.kinematics import RobotModel  # noqa: E402
 from loadshare.params import ControllerParams  # noqa: E402
-from loadshare.ros import convert  # noqa: E402
 from loadshare.ros.config import DEFAULT_JOINT_NAMES, load_node_config  # noqa: E402
+from loadshare.ros.convert import converter as convert  # noqa: E402
 from loadshare.ros.lockstep import LockstepDriver, TickReply  # noqa: E402
 from loadshare.synthetic import SyntheticBench  # noqa: E402
 

@@ -16,7 +16,6 @@ Run: ``python -m loadshare.ros.controller_node --config thing.yaml [from:=to ...
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import sys
 import threading
@@ -47,12 +46,13 @@ from loadshare.io_types import (
     ScanInput,
     Status,
 )
-from loadshare.ros import convert, intake
-from loadshare.ros.config import NodeConfig, load_node_config, sends_velocity
+from loadshare.ros import intake
+from loadshare.ros.config import NodeConfig, sends_velocity
 from loadshare.ros.control_msgs import follow_joint_trajectory_classes
+from loadshare.ros.convert import converter as convert
 from loadshare.ros.footprint_pub import publish_footprint
 from loadshare.ros.input_slots import InputSlot
-from loadshare.ros.node_core import ControllerCore, CycleCommands, CycleReport
+from loadshare.ros.node_core import ControllerCore, CycleCommands, CycleReport, node_setup
 from loadshare.ros.param_server import AdmittanceReload, with_server_params
 from loadshare.ros.status import status_to_msg
 
@@ -358,17 +358,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``loadshare_node``; returns the exit code (2 = bad configuration)."""
     args = parse_args(rospy.myargv(list(sys.argv if argv is None else argv))[1:])
     try:
-        config = load_node_config(args.config)
-        if args.scenario:
-            from loadshare.sim.scenario import (
-                load_scenario,
-            )  # the simulator's package, only when asked
-
-            scenario = load_scenario(args.scenario)
-            config = dataclasses.replace(
-                config, controller=scenario.controller_params(config.controller)
-            )
-        controller = Controller(config.controller)
+        config, controller = node_setup(args.config, args.scenario)
     except LoadshareError as exc:
         print(f"loadshare_node: {exc}", file=sys.stderr)
         return 2

@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState, LaserScan
 
 from loadshare.errors import InputError
 from loadshare.io_types import JointStateInput, OdometryInput, ScanInput, WrenchInput
-from loadshare.ros import convert
+from loadshare.ros.convert import converter as convert
 from loadshare.ros.input_slots import InputSlot
 from loadshare.ros.node_core import FT_FRAME, frame_error, odometry_frames_error
 from loadshare.ros.tare import TareRequests

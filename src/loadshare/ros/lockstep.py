@@ -22,9 +22,9 @@ from sensor_msgs.msg import JointState, LaserScan
 from std_msgs.msg import Float64MultiArray, Header
 from trajectory_msgs.msg import JointTrajectory
 
-from loadshare.ros import convert
 from loadshare.ros.config import NodeConfig
 from loadshare.ros.control_msgs import follow_joint_trajectory_classes
+from loadshare.ros.convert import converter as convert
 from loadshare.ros.lockstep_core import RECEIPT_TIMEOUT_S, LockstepCore
 from loadshare.ros.lockstep_core import TickReply as TickReply  # re-exported
 from loadshare.ros.lockstep_core import resolve_node_topic as resolve_node_topic  # re-exported

@@ -26,8 +26,7 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass
-from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -43,6 +42,9 @@ from loadshare.io_types import (
 )
 from loadshare.ros.config import NodeConfig, sends_positions, sends_velocity
 from loadshare.ros.status_core import status_values
+
+if TYPE_CHECKING:
+    from loadshare.ros.msg_convert import MessageConverter
 
 #: Wall time to wait for the node's acknowledgements before ticking anyway [s]. Long on purpose: a
 #: node starved of CPU on a loaded machine acknowledges late, and ticking without its
@@ -90,8 +92,8 @@ class LockstepCore:
 
     Args:
         config: the node configuration both sides read (topic names, joint names, arm command).
-        convert: the ROS version's conversions (:mod:`loadshare.ros.convert` or
-            :mod:`loadshare.ros2.convert`).
+        convert: the ROS version's conversions (``converter`` of :mod:`loadshare.ros.convert` or
+            of :mod:`loadshare.ros2.convert`).
         receipt_timeout_s: wall time to wait for the node's acknowledgements before ticking
             anyway [s] (:data:`RECEIPT_TIMEOUT_S`).
         acknowledged: False for a node on the wall clock (it sends no acknowledgements).
@@ -104,7 +106,7 @@ class LockstepCore:
     def __init__(
         self,
         config: NodeConfig,
-        convert: ModuleType,
+        convert: MessageConverter,
         receipt_timeout_s: float = RECEIPT_TIMEOUT_S,
         acknowledged: bool = True,
     ) -> None:

@@ -14,7 +14,9 @@ this core is a mechanical change of its ``cycle``, ``_publish_*`` and service ca
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -37,7 +39,7 @@ from loadshare.io_types import (
     WrenchInput,
 )
 from loadshare.params import ControllerParams
-from loadshare.ros.config import NodeConfig
+from loadshare.ros.config import NodeConfig, load_node_config
 from loadshare.ros.input_slots import InputSlot
 from loadshare.ros.loop_timing import LoopTiming
 from loadshare.ros.node_inputs import NodeInputs, Reading
@@ -411,6 +413,30 @@ def _zero_commands(hold_rad: FloatArray) -> ControllerCommands:
         status=Status(),
         signals=ControllerSignals(),
     )
+
+
+def node_setup(config_path: str | os.PathLike[str] | None,
+               scenario: str = "") -> tuple[NodeConfig, Controller]:
+    """The configuration and the controller a node's ``main`` starts with (ROS 1 and ROS 2 alike).
+
+    Args:
+        config_path: the node YAML (``--config``; None: the shipped ``thing.yaml``).
+        scenario: ``--scenario``: a scenario whose controller overrides apply, as ``loadshare run``
+            applies them (simulation only; the simulator's package is imported only then); "" for
+            none.
+
+    Raises:
+        LoadshareError: a bad configuration or scenario (the node exits with code 2).
+    """
+    config = load_node_config(config_path)
+    if scenario:
+        from loadshare.sim.scenario import load_scenario  # the simulator, only when asked
+
+        overrides = load_scenario(scenario)
+        config = dataclasses.replace(
+            config, controller=overrides.controller_params(config.controller)
+        )
+    return config, Controller(config.controller)
 
 
 def warm_up(params: ControllerParams, cycles: int = 5) -> None:

@@ -12,7 +12,7 @@ import tf2_ros
 from geometry_msgs.msg import TransformStamped
 
 from loadshare.io_types import OdometryInput
-from loadshare.ros import convert
+from loadshare.ros.convert import converter as convert
 
 
 def odom_transform(
@@ -20,8 +20,9 @@ def odom_transform(
 ) -> TransformStamped:
     """The transform ``odom_frame`` → ``base_frame`` of one planar odometry reading.
 
-    Stamped exactly as the odometry message (:func:`loadshare.ros.convert.time_from_s` rounds to the
-    nanosecond; ``rospy.Time.from_sec``, used here before, truncates and could stamp it 1 ns early).
+    Stamped exactly as the odometry message (:meth:`loadshare.ros.msg_convert.MessageConverter.time_from_s`
+    rounds to the nanosecond; ``rospy.Time.from_sec``, used here before, truncates and could stamp it
+    1 ns early).
     """
     return convert.transform_input_to_msg(odom, odom_frame, base_frame)
 

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from loadshare.io_types import Status
-from loadshare.ros.convert import time_from_s
+from loadshare.ros.convert import converter as convert
 from loadshare.ros.status_core import STATUS_NAME, diagnostic_level, status_pairs
 from loadshare.ros.status_core import NodeFault as NodeFault  # re-exported for the ROS 1 node
 from loadshare.ros.status_core import merge_status as merge_status
@@ -34,5 +34,5 @@ def status_to_msg(
         values=pairs,
     )
     msg = DiagnosticArray(status=[entry])
-    msg.header.stamp = time_from_s(stamp_s)
+    msg.header.stamp = convert.time_from_s(stamp_s)
     return msg

@@ -32,7 +32,6 @@ Run (in ``.venv-ros2``): ``python -m loadshare.ros2.controller_node [--config FI
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import signal
 import sys
@@ -60,12 +59,19 @@ from trajectory_msgs.msg import JointTrajectory
 from loadshare.controller import Controller
 from loadshare.errors import LoadshareError, ParameterError
 from loadshare.io_types import ScanInput, Status, StatusCode
-from loadshare.ros.config import NodeConfig, load_node_config, sends_velocity
+from loadshare.ros.config import NodeConfig, sends_velocity
 from loadshare.ros.input_slots import InputSlot
-from loadshare.ros.node_core import ControllerCore, CycleCommands, CycleReport, warm_up
+from loadshare.ros.node_core import (
+    ControllerCore,
+    CycleCommands,
+    CycleReport,
+    node_setup,
+    warm_up,
+)
 from loadshare.ros.status_core import STATUS_NAME, diagnostic_level, status_pairs
 from loadshare.ros.status_core import status_values as status_values  # re-exported (clients)
-from loadshare.ros2 import convert, qos
+from loadshare.ros2 import qos
+from loadshare.ros2.convert import converter as convert
 from loadshare.ros2.env import default_config_path
 from loadshare.ros2.parameters import (
     RAMP_PARAM,
@@ -497,15 +503,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_all = list(sys.argv if argv is None else argv)
     args = parse_args(rclpy.utilities.remove_ros_args(args_all)[1:])
     try:
-        config = load_node_config(args.config or default_config_path())
-        if args.scenario:
-            from loadshare.sim.scenario import load_scenario  # the simulator, only when asked
-
-            scenario = load_scenario(args.scenario)
-            config = dataclasses.replace(
-                config, controller=scenario.controller_params(config.controller)
-            )
-        controller = Controller(config.controller)
+        config, controller = node_setup(args.config or default_config_path(), args.scenario)
     except LoadshareError as exc:
         print(f"loadshare_node: {exc}", file=sys.stderr)
         return 2

@@ -35,8 +35,9 @@ from loadshare.io_types import JointStateInput, OdometryInput
 from loadshare.ros.config import NodeConfig
 from loadshare.ros.lockstep_core import RECEIPT_TIMEOUT_S, LockstepCore
 from loadshare.ros.lockstep_core import resolve_node_topic as resolve_node_topic  # re-exported
-from loadshare.ros2 import convert, qos
+from loadshare.ros2 import qos
 from loadshare.ros2.controller_node import NODE_NAME
+from loadshare.ros2.convert import converter as convert
 from loadshare.ros2.env import Ros2Error
 from loadshare.ros2.state_publisher import RobotStatePublisher
 

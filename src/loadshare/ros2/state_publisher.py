@@ -20,7 +20,8 @@ from tf2_msgs.msg import TFMessage
 from loadshare.io_types import JointStateInput, OdometryInput
 from loadshare.kinematics import ARM_JOINT_NAMES
 from loadshare.params import RobotParams
-from loadshare.ros2 import convert, qos
+from loadshare.ros2 import qos
+from loadshare.ros2.convert import converter as convert
 from loadshare.tf_tree import TfTree, ros_robot_description
 
 
