@@ -77,6 +77,7 @@ def bench_control_step(n: int = 2000) -> dict[str, float]:
 def _control_step_samples(n: int, params: ControllerParams) -> tuple[float, float]:
     controller, bench = _bench_scene(params)
     controller.step(bench.inputs(with_scan=True), 0.01)
+    t_scan_s = bench.t_s
     samples = []
     for _ in range(n):
         inputs = bench.inputs(with_scan=False)
@@ -84,10 +85,9 @@ def _control_step_samples(n: int, params: ControllerParams) -> tuple[float, floa
         cmd = controller.step(inputs, 0.01)
         samples.append(time.perf_counter() - t0)
         bench.apply(cmd.twist_base, cmd.joint_velocities_radps, 0.01)
-        if (
-            bench.t_s - (controller._last_scan_stamp_s or 0.0) > 0.1
-        ):  # keep the scan fresh, off the clock
+        if bench.t_s - t_scan_s > 0.1:  # keep the scan fresh, off the clock
             controller.step(bench.inputs(with_scan=True), 0.0)
+            t_scan_s = bench.t_s
     return _percentiles_us(samples)
 
 

@@ -16,6 +16,7 @@ from loadshare.sim.runner import run_scenario
 from loadshare.sim.scenario import parse_scenario
 from loadshare.sim.sensors import FaultSpec, SensorChannel
 from loadshare.sim.simulator import Simulator, _index
+from reference.sim_reference import reference_leader_update, reference_poll
 
 Q0 = RobotModel().nominal_arm_configuration()
 HOLD = {"model": "force_profile", "segments": [{"kind": "step", "start_s": 0.0}]}
@@ -42,14 +43,6 @@ def _sim(obstacles: list[dict[str, object]], seed: int = 0) -> Simulator:
         control_dt_s=0.01,
         rng=np.random.default_rng(seed),
     )
-
-
-def reference_poll(queue: list[tuple[float, int, int]], t_now_s: float) -> tuple[list, int | None]:
-    """SensorChannel.poll as it was: the remaining queue and the delivered message (or None)."""
-    due = [q for q in queue if q[0] <= t_now_s + 1e-12]
-    if not due:
-        return queue, None
-    return [q for q in queue if q[0] > t_now_s + 1e-12], max(due, key=lambda q: (q[0], q[1]))[2]
 
 
 def test_evenly_spaced_addresses_become_a_slice_selecting_the_same_elements() -> None:
@@ -134,33 +127,6 @@ def test_non_finite_or_misshapen_commands_are_a_stop_and_a_hold() -> None:
     assert math.hypot(*sim._cmd_base[:2]) == pytest.approx(LimitsParams().base_speed_mps)
     assert sim._cmd_base[2] == -LimitsParams().base_yaw_rate_radps
     assert big.tolist() == [3.0, 4.0, -9.0]  # clamped in the simulator, not in the caller's array
-
-
-def reference_leader_update(
-    human: LeaderHuman, t_s: float, dt_s: float, end: np.ndarray, v_end: np.ndarray
-) -> tuple[np.ndarray, ...]:
-    """LeaderHuman.update as it was (numpy scalars), on a copy of the human's state."""
-    sp = human.spec
-    ex, ey = float(end[0]), float(end[1])
-    px, py = float(human._pos[0]), float(human._pos[1])
-    ux, uy = px - ex, py - ey
-    n = math.hypot(ux, uy)
-    ux, uy = ux / n, uy / n
-    hx, hy = px - sp.reach_m * ux, py - sp.reach_m * uy
-    stretch_m = (hx - ex) * ux + (hy - ey) * uy
-    fx = sp.stiffness_npm * (hx - ex) + sp.damping_nspm * (float(human._vel[0]) - float(v_end[0]))
-    fy = sp.stiffness_npm * (hy - ey) + sp.damping_nspm * (float(human._vel[1]) - float(v_end[1]))
-    f = math.sqrt(fx * fx + fy * fy)
-    if f > sp.force_limit_n:
-        fx, fy = fx * (sp.force_limit_n / f), fy * (sp.force_limit_n / f)
-    support = human._support
-    force = np.array([fx + support[0], fy + support[1], support[2]])
-    speed = (
-        0.0
-        if t_s < sp.start_delay_s
-        else sp.speed_mps * min(max(1.0 - stretch_m / sp.lag_threshold_m, 0.0), 1.0)
-    )
-    return force, np.array([hx, hy, human._hand_z]), np.array([px, py]), np.array([speed])
 
 
 def test_the_leader_human_computes_what_the_reference_does_to_the_bit() -> None:
