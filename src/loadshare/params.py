@@ -592,7 +592,7 @@ class CostmapParams:
         checked=False,
     )
     footprint_padding_m: float = param(
-        0.0, "m", "costmap_2d footprint_padding", source="ROS would default it to 0.01"
+        0.0, "m", "costmap_2d footprint_padding", source="ROS would default it to 0.01", ge=0.0, le=0.5
     )
     cost_scaling_factor: float = param(
         10.0, "1/m", "inflation layer's exponential decay", source="Table 6.2", gt=0.0
