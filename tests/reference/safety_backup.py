@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from loadshare.footprint import rectangle_sd_local
 from loadshare.io_types import FloatArray
-from loadshare.safety.kernels import _backup_poses
+from loadshare.safety._backup_kernels import maneuver_poses
 
 _MAX_STEPS = 400  # braking periods simulated at most (4 s at 100 Hz: more than any stop needs)
 _COARSE_SAMPLES = 6  # poses every point is checked at
@@ -38,7 +38,7 @@ def backup_poses(twist: FloatArray, dt_s: float, hold_s: float, decel: float,
     # Exact displacement in the frame at the start of each step for a constant twist:
     # ∫ R(ω t) dt over the step, i.e. (sin(ωT)/ω, (1 − cos(ωT))/ω), and (T, 0) for ω = 0 (a
     # compiled loop: the maneuver is a few hundred steps of scalar arithmetic).
-    return _backup_poses(float(twist[0]), float(twist[1]), float(twist[2]), float(dt_s),
+    return maneuver_poses(float(twist[0]), float(twist[1]), float(twist[2]), float(dt_s),
                          float(hold_s), float(decel), float(yaw_decel), _MAX_STEPS)
 
 

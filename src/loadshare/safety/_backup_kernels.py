@@ -1,6 +1,7 @@
-"""Compiled (numba) loop of :mod:`loadshare.safety.backup`: the clearance bound of a braking maneuver.
+"""Compiled (numba) loops of :mod:`loadshare.safety.backup`: the poses of a braking maneuver and its
+clearance bound.
 
-The kernel performs, element by element and in the same order, the operations of the numpy code it
+The kernels perform, element by element and in the same order, the operations of the numpy code they
 replaced (kept in ``tests/reference/safety_backup.py``), so the results are equal to the bit.
 """
 
@@ -14,6 +15,55 @@ from numpy.typing import NDArray
 
 from loadshare.footprint import rectangle_sd_local
 from loadshare.io_types import FloatArray
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def maneuver_poses(vx0: float, vy0: float, wz0: float, dt_s: float, hold_s: float, decel: float,
+                  yaw_decel: float, max_steps: int
+                  ) -> tuple[FloatArray, FloatArray]:  # pragma: no cover (compiled)
+    """Poses (n+2, 3) and swept lengths (n+2, 2) of the braking maneuver (see ``backup_poses``)."""
+    v = math.hypot(vx0, vy0)
+    w = abs(wz0)
+    n_v = v / (decel * dt_s)
+    n_w = w / (yaw_decel * dt_s)
+    n = min(max_steps, math.ceil(max(n_v, n_w, 0.0)))
+    poses = np.zeros((n + 2, 3))
+    sweep = np.zeros((n + 2, 2))
+    theta = 0.0
+    x = 0.0
+    y = 0.0
+    lin = 0.0
+    ang = 0.0
+    for j in range(n + 1):
+        jf = float(j)
+        scale_v = max(1.0 - jf / n_v, 0.0) if n_v > 0.0 else 0.0
+        scale_w = max(1.0 - jf / n_w, 0.0) if n_w > 0.0 else 0.0
+        duration = hold_s if j == 0 else dt_s
+        vx = vx0 * scale_v
+        vy = vy0 * scale_v
+        wz = wz0 * scale_w
+        dtheta = wz * duration
+        if abs(wz) > 1e-12:
+            s1 = math.sin(dtheta) / wz
+            c1 = (1.0 - math.cos(dtheta)) / wz
+        else:
+            s1 = duration
+            c1 = 0.0
+        dx_local = s1 * vx - c1 * vy
+        dy_local = c1 * vx + s1 * vy
+        c = math.cos(theta)
+        s = math.sin(theta)
+        theta += dtheta
+        lin += math.hypot(vx, vy) * duration
+        ang += abs(dtheta)
+        x += c * dx_local - s * dy_local
+        y += s * dx_local + c * dy_local
+        poses[j + 1, 0] = x
+        poses[j + 1, 1] = y
+        poses[j + 1, 2] = theta
+        sweep[j + 1, 0] = lin
+        sweep[j + 1, 1] = ang
+    return poses, sweep
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

@@ -31,7 +31,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from loadshare.footprint import rectangle_distance_local
 from loadshare.io_types import FloatArray
-from loadshare.safety.kernels import _budget_setup, _candidates, _choose, _rows
+from loadshare.safety._bounds_kernels import (
+    bound_rows,
+    budget_setup,
+    candidate_bounds,
+    choose_bounds,
+)
 
 BoolArray = NDArray[np.bool_]
 
@@ -119,7 +124,7 @@ class Candidates:
         # a point already within d_stop keeps its non-negative bounds (budget 0), and the
         # Euclidean bound of a point facing a face is that face's bound, not a choice.
         hx, hy = half_extents_m
-        return Candidates(*_candidates(np.ascontiguousarray(points_base, dtype=np.float64),
+        return Candidates(*candidate_bounds(np.ascontiguousarray(points_base, dtype=np.float64),
                                        np.ascontiguousarray(local, dtype=np.float64), float(hx),
                                        float(hy), float(yaw_rad), float(radius_m), float(d_stop_m)))
 
@@ -161,7 +166,7 @@ class BudgetRows:
         # no more than one step travelled); where none fits, a point just appeared. (A compiled
         # loop: linear_use and yaw_use, element by element.)
         (self.sign_g, self.abs_g, self.need_l, self.need_r, self.owed_l, self.owed_r,
-         self.allowed) = _budget_setup(cand.n_x, cand.n_y, cand.g, cand.rho, cand.budget, cand.valid,
+         self.allowed) = budget_setup(cand.n_x, cand.n_y, cand.g, cand.rho, cand.budget, cand.valid,
                                        float(u_ref[0]), float(u_ref[1]), ref_sign, ref_theta,
                                        has_prev, p0, p1, prev_sign, prev_theta, float(decel),
                                        float(delay_s), float(dt_s))
@@ -185,7 +190,7 @@ class BudgetRows:
         """(M,) per point the allowed bound with the most budget left at the twist ``u``."""
         toward, theta = self._yaw_terms(float(u[2]))
         c = self.c
-        chosen: NDArray[np.intp] = _choose(c.budget, c.n_x, c.n_y, self.sign_g, self.abs_g, c.rho,
+        chosen: NDArray[np.intp] = choose_bounds(c.budget, c.n_x, c.n_y, self.sign_g, self.abs_g, c.rho,
                                            self.allowed, _FACE_BONUS, float(u[0]), float(u[1]),
                                            toward, theta, self.a, self.tau)
         return chosen
@@ -204,7 +209,7 @@ class BudgetRows:
         #   is shared in proportion to what is owed; v = braking_speed(B_l).
         # Largest stop angles toward / away from the point, from ρΘ²/2 ± |g|Θ = B_r:
         # toward 2B / (sqrt(g² + 2ρB) + |g|), away (sqrt(g² + 2ρB) + |g|) / ρ (∞ for ρ = 0).
-        return _rows(np.ascontiguousarray(k, dtype=np.intp), c.budget, self.owed_l, self.owed_r,
+        return bound_rows(np.ascontiguousarray(k, dtype=np.intp), c.budget, self.owed_l, self.owed_r,
                      self.need_l, self.need_r, c.n_x, c.n_y, self.abs_g, c.rho, self.sign_g,
                      float(self.beta), float(self.a), float(self.alpha), float(self.tau),
                      float(speed_limit), float(yaw_limit))

@@ -44,8 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from loadshare.arrays import all_finite
-from loadshare.arrays import finite_vector as _vec
+from loadshare.arrays import all_finite, finite_vector
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray
 from loadshare.params import IKParams, LimitsParams
@@ -77,7 +76,7 @@ def _floats(name: str, value: ArrayLike, length: int) -> tuple[FloatArray, list[
         elements: list[float] = value.tolist()
         if all(map(math.isfinite, elements)):
             return value, elements
-    out = _vec(name, value, length)
+    out = finite_vector(name, value, length)
     return out, out.tolist()
 
 
@@ -399,7 +398,7 @@ class CommandLimiter:
         """Set the previous command (default: at rest)."""
         self._twist = [0.0] * 3 if twist_base is None else _floats("twist_base", twist_base, 3)[1]
         self._qdot = (np.zeros(6) if joint_velocities is None
-                      else _vec("joint_velocities", joint_velocities, 6).copy())
+                      else finite_vector("joint_velocities", joint_velocities, 6).copy())
 
     def limit(self, twist_base: ArrayLike, joint_velocities: ArrayLike, q_arm: ArrayLike, dt_s: float,
               J_tool: ArrayLike | None = None) -> LimitedCommand:
