@@ -1,5 +1,6 @@
-"""The compiled point gathering and verification of the safety filter (issue 16) equal the numpy
-code they replaced (tests/reference), to the bit, on seeded random closed loops."""
+"""The compiled point gathering, rows, QP set-up and verification of the safety filter (issues 12 and
+16) equal the numpy code they replaced (tests/reference), to the bit, on seeded random closed loops
+and random scenes."""
 
 from __future__ import annotations
 
@@ -10,12 +11,14 @@ import numpy as np
 import pytest
 
 from loadshare.params import LimitsParams, SafetyParams
+from loadshare.safety._filter_kernels import body_points
 from loadshare.safety.backup import backup_clearance
 from loadshare.safety.filter import BodyRectangle, SafetyFilter
 from loadshare.synthetic import Box2D, cast_rays_2d
 from reference.safety_backup import backup_clearance as reference_backup_clearance
 from reference.safety_filter import BodyRectangle as ReferenceBody
 from reference.safety_filter import SafetyFilter as ReferenceFilter
+from reference.safety_filter import _decimate as reference_decimate
 
 LASER_XY = np.array([0.393, 0.0])
 
@@ -104,3 +107,71 @@ def test_projection_with_compiled_inputs_equals_the_numpy_glue_it_replaced() -> 
         ours, ref = project_onto_polyhedron(z0, A, b), reference(z0, A, b)
         for f in dataclasses.fields(ours):
             np.testing.assert_array_equal(getattr(ours, f.name), getattr(ref, f.name), err_msg=f.name)
+
+
+def _assert_same_result(ours: object, ref: object) -> None:
+    for f in dataclasses.fields(ours):  # type: ignore[arg-type]
+        np.testing.assert_array_equal(getattr(ours, f.name), getattr(ref, f.name), err_msg=f.name)
+    assert ours.status_code == ref.status_code  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_compiled_filter_equals_the_numpy_reference_on_random_scenes(seed: int) -> None:
+    # Random point clouds (uniform, clustered near the bodies, scans), requests (some non-finite),
+    # periods, previous twists (or none), extra bodies and parameters: every field and the status
+    # code to the bit.
+    rng = np.random.default_rng(1000 + seed)
+    for scene in range(30):
+        params = SafetyParams(delay_s=float(rng.choice([0.0, 0.02, 0.05])),
+                              yaw_budget_fraction=float(rng.uniform(0.1, 0.9)),
+                              yaw_weight_m=float(rng.uniform(0.2, 1.0)))
+        ours, ref = SafetyFilter(params, LimitsParams()), ReferenceFilter(params, LimitsParams())
+        if rng.uniform() < 0.6:
+            a, b = _bodies(rng)
+            k = int(rng.integers(1, 3))
+            ours.set_extra_bodies(a[:k])
+            ref.set_extra_bodies(b[:k])
+        kind = scene % 3
+        if kind == 0:
+            pts = rng.uniform(-2.5, 2.5, (int(rng.integers(0, 1500)), 2))
+        elif kind == 1:
+            centre = rng.uniform(-1.2, 1.2, 2)
+            pts = centre + rng.normal(scale=rng.uniform(0.01, 0.3), size=(int(rng.integers(1, 1200)), 2))
+        else:
+            boxes = [Box2D((rng.uniform(-2.0, 2.5), rng.uniform(-1.5, 1.5)),
+                           (rng.uniform(0.02, 0.5), rng.uniform(0.02, 0.5))) for _ in range(5)]
+            pts = scan_points(np.zeros(3), boxes, beams=int(rng.choice([181, 1081])))
+        twist = np.array([rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2), rng.uniform(-2.0, 2.0)])
+        if rng.uniform() < 0.05:
+            twist[int(rng.integers(0, 3))] = np.nan
+        prev = (None if rng.uniform() < 0.25
+                else np.nan_to_num(twist) * rng.uniform(0.0, 1.0) + rng.normal(scale=0.05, size=3))
+        dt = float(rng.choice([0.002, 0.01, 0.02, 0.05]))
+        _assert_same_result(ours.filter(twist, pts, dt, prev), ref.filter(twist, pts, dt, prev))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_decimation_equals_np_unique(seed: int) -> None:
+    # The cells of the first kept point per cell (by a hash table and comparisons instead of an
+    # argsort and log2) are those of the numpy reference, including clearances at the level bounds.
+    rng = np.random.default_rng(2000 + seed)
+    for _ in range(30):
+        n = int(rng.integers(65, 2000))
+        pts = rng.uniform(-3.0, 3.0, (n, 2)) * rng.choice([0.05, 1.0])
+        local = pts if rng.uniform() < 0.5 else pts - rng.uniform(-0.5, 0.5, 2)
+        hx, hy = rng.uniform(0.1, 0.6), rng.uniform(0.1, 0.5)
+        clearance, P, L, D = body_points(np.ascontiguousarray(pts), np.ascontiguousarray(local),
+                                         hx, hy, -0.05, 10.0, 64, 0.01)
+        qx, qy = np.abs(local[:, 0]) - hx, np.abs(local[:, 1]) - hy
+        d = np.sqrt(np.maximum(qx, 0.0) ** 2 + np.maximum(qy, 0.0) ** 2) + np.minimum(np.maximum(qx, qy), 0.0)
+        real = d > -0.05
+        first = reference_decimate(pts[real], d[real])
+        keep = np.arange(int(real.sum())) if first is None else first
+        np.testing.assert_array_equal(P, pts[real][keep])
+        np.testing.assert_array_equal(L, local[real][keep])
+        np.testing.assert_array_equal(D, d[real][keep])
+        assert clearance == (d[real].min() if real.any() else math.inf)
+    for level_bound in (0.2, 0.4, 0.8):  # clearances a few ulps either side of the cell-size steps
+        d = np.array([np.nextafter(level_bound, 0.0), level_bound, np.nextafter(level_bound, 1.0)] * 40)
+        x = max(float(d[0]), 1e-9) / 0.2
+        assert math.floor(math.log2(x)) + 1 == (0 if x < 1.0 else 1 if x < 2.0 else 2 if x < 4.0 else 3)

@@ -10,9 +10,20 @@ import math
 
 import numba
 import numpy as np
+from numpy.typing import NDArray
 
 from loadshare.footprint import rectangle_sd_local
 from loadshare.io_types import FloatArray
+from loadshare.safety._backup_kernels import clearance_bound, maneuver_poses
+from loadshare.safety._bounds_kernels import (
+    bound_rows,
+    budget_setup,
+    candidate_bounds,
+    choose_bounds,
+)
+from loadshare.safety._qp_kernels import daqp_inputs
+
+_CELL_SCALE = np.array([1.0, 2.0, 4.0, 8.0])  # 2**level of the decimation cells
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -44,27 +55,49 @@ def body_points(pts: FloatArray, local: FloatArray, hx: float, hy: float, real_a
         order = near[:k]
         dist = d[:k].copy()
     else:
-        key = np.empty(k, dtype=np.int64)
+        # One point per cell: the first of its cell in scan order, the cells in the order of their
+        # key (what a stable argsort and np.unique gave). The first points of the cells are found
+        # with an open-addressing table, and only the distinct keys are sorted.
+        size = 1
+        while size < 2 * k:
+            size *= 2
+        mask = size - 1
+        slot_key = np.empty(size, dtype=np.int64)
+        slot_of = np.full(size, -1, dtype=np.intp)  # index into the distinct cells, -1: empty
+        cell_key = np.empty(k, dtype=np.int64)
+        cell_first = np.empty(k, dtype=np.intp)
+        m = 0
         for q in range(k):
+            # level = clip(floor(log2(x)) + 1, 0, 3) for x = max(d, 1e-9) / 0.2, by comparisons
+            # (equal to the logarithm's at every double: log2 is exact at powers of two)
             x = max(d[q], 1e-9) / 0.2
-            level = min(max(math.floor(math.log2(x)) + 1.0, 0.0), 3.0)
-            cell = cell_m * 2.0**level
+            level = 0 if x < 1.0 else (1 if x < 2.0 else (2 if x < 4.0 else 3))
+            cell = cell_m * _CELL_SCALE[level]
             i = near[q]
             cx = np.int64(math.floor(pts[i, 0] / cell))
             cy = np.int64(math.floor(pts[i, 1] / cell))
-            key[q] = ((cx & 0x3FFFFFFF) << 32) ^ ((cy & 0x3FFFFFFF) << 2) ^ np.int64(level)
-        perm = np.argsort(key, kind="mergesort")
-        first = np.empty(k, dtype=np.intp)
-        m = 0
-        for q in range(k):
-            if q == 0 or key[perm[q]] != key[perm[q - 1]]:
-                first[m] = perm[q]
-                m += 1
+            key = ((cx & 0x3FFFFFFF) << 32) ^ ((cy & 0x3FFFFFFF) << 2) ^ np.int64(level)
+            h = ((key ^ (key >> 29)) * np.int64(-7046029254386353131)) >> 20
+            j = h & mask
+            while True:
+                c = slot_of[j]
+                if c < 0:
+                    slot_of[j] = m
+                    slot_key[j] = key
+                    cell_key[m] = key
+                    cell_first[m] = q
+                    m += 1
+                    break
+                if slot_key[j] == key:
+                    break
+                j = (j + 1) & mask
+        perm = np.argsort(cell_key[:m])
         order = np.empty(m, dtype=np.intp)
         dist = np.empty(m)
         for q in range(m):
-            order[q] = near[first[q]]
-            dist[q] = d[first[q]]
+            first = cell_first[perm[q]]
+            order[q] = near[first]
+            dist[q] = d[first]
     out_p = np.empty((order.size, 2))
     out_l = np.empty((order.size, 2))
     for q in range(order.size):
@@ -98,3 +131,272 @@ def within(points: FloatArray, local: FloatArray, distance: FloatArray, limit_m:
     return out_p, out_l
 
 
+
+
+# Columns of the body table (one row per rectangle, the footprint first).
+BODY_HX, BODY_HY, BODY_CX, BODY_CY, BODY_YAW, BODY_RADIUS, BODY_REAL_ABOVE, BODY_MOVED = range(8)
+BODY_COLUMNS = 8
+# Planes of the bound state (11, M, 4): the candidates, then what BudgetRows derives from them.
+N_X, N_Y, G, RHO, BUDGET, SIGN_G, ABS_G, NEED_L, NEED_R, OWED_L, OWED_R = range(11)
+STATE_PLANES = 11
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def yaw_terms(omega: float, yaw_decel: float, delay_s: float
+              ) -> tuple[float, float]:  # pragma: no cover (compiled)
+    """(sign of ω, 1 for 0; the yaw stopping angle Θ = |ω|τ + ω²/(2α)) (``BudgetRows._yaw_terms``)."""
+    s = max(abs(omega), 0.0)
+    theta = s * delay_s + s * s / (2.0 * yaw_decel)
+    return (math.copysign(1.0, omega) if omega != 0.0 else 1.0), theta
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def gather_rows(pts: FloatArray, local_all: FloatArray, bodies: FloatArray, restrict_m: float,
+                influence_m: float, d_stop_m: float, decimate_above: int, cell_m: float,
+                u_ref: FloatArray, has_prev: bool, prev: FloatArray, decel: float, yaw_decel: float,
+                delay_s: float, dt_s: float, bonus: FloatArray, yaw_share: float, speed_limit: float,
+                yaw_limit: float
+                ) -> tuple[float, FloatArray, FloatArray, NDArray[np.intp], FloatArray,
+                           NDArray[np.bool_], NDArray[np.intp], FloatArray, FloatArray,
+                           NDArray[np.intp]]:  # pragma: no cover (compiled)
+    """One call's points and rows: what ``SafetyFilter.filter`` did with numpy glue, body by body.
+
+    Per body (row of ``bodies``; its points in its frame are ``local_all[b]`` when it is moved or
+    rotated, else ``pts``): :func:`body_points` restricted to ``restrict_m`` (the points the
+    verification may look at), of those the ones closer than ``influence_m`` and their
+    ``candidate_bounds``; the bounds of all bodies stacked; ``BudgetRows`` (``budget_setup``), the
+    choice at ``u_ref`` (``choose_bounds``) and its rows (``bound_rows``).
+
+    Returns:
+        (clearance, seen points (K, 2), their distances (K,), offsets of each body's seen points
+        (nb + 1,), bound state (11, M, 4), allowed (M, 4), chosen bounds (M,), A, b, point of each
+        linear row); M = 0 when no point is within ``influence_m`` (then the rest is empty).
+    """
+    nb = bodies.shape[0]
+    clearance = math.inf
+    seen_p = []
+    seen_d = []
+    near_p = []
+    near_l = []
+    offsets = np.zeros(nb + 1, dtype=np.intp)
+    m = 0
+    for bi in range(nb):
+        local = local_all[bi] if bodies[bi, BODY_MOVED] != 0.0 else pts
+        c, P, L, D = body_points(pts, local, bodies[bi, BODY_HX], bodies[bi, BODY_HY],
+                                 bodies[bi, BODY_REAL_ABOVE], restrict_m, decimate_above, cell_m)
+        clearance = min(clearance, c)
+        seen_p.append(P)
+        seen_d.append(D)
+        offsets[bi + 1] = offsets[bi] + D.size
+        Pn, Ln = within(P, L, D, influence_m)
+        near_p.append(Pn)
+        near_l.append(Ln)
+        m += Pn.shape[0]
+    all_p = np.empty((offsets[nb], 2))
+    all_d = np.empty(offsets[nb])
+    for bi in range(nb):
+        o = offsets[bi]
+        for q in range(seen_d[bi].size):
+            all_p[o + q, 0] = seen_p[bi][q, 0]
+            all_p[o + q, 1] = seen_p[bi][q, 1]
+            all_d[o + q] = seen_d[bi][q]
+    state = np.empty((STATE_PLANES, m, 4))
+    allowed = np.zeros((m, 4), dtype=np.bool_)
+    if m == 0:
+        return (clearance, all_p, all_d, offsets, state, allowed, np.zeros(0, dtype=np.intp),
+                np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=np.intp))
+    valid = np.zeros((m, 4), dtype=np.bool_)
+    row = 0
+    for bi in range(nb):
+        n = near_p[bi].shape[0]
+        if n == 0:
+            continue
+        n_x, n_y, g, rho, budget, ok = candidate_bounds(
+            near_p[bi], near_l[bi], bodies[bi, BODY_HX], bodies[bi, BODY_HY], bodies[bi, BODY_YAW],
+            bodies[bi, BODY_RADIUS], d_stop_m)
+        for i in range(n):
+            for j in range(4):
+                state[N_X, row + i, j] = n_x[i, j]
+                state[N_Y, row + i, j] = n_y[i, j]
+                state[G, row + i, j] = g[i, j]
+                state[RHO, row + i, j] = rho[i, j]
+                state[BUDGET, row + i, j] = budget[i, j]
+                valid[row + i, j] = ok[i, j]
+        row += n
+    ref_sign, ref_theta = yaw_terms(u_ref[2], yaw_decel, delay_s)
+    p0 = p1 = prev_sign = prev_theta = 0.0
+    if has_prev:
+        p0 = prev[0]
+        p1 = prev[1]
+        w = prev[2]
+        prev_sign, prev_theta = yaw_terms(math.copysign(max(abs(w) - yaw_decel * dt_s, 0.0), w),
+                                          yaw_decel, delay_s)
+    sign_g, abs_g, need_l, need_r, owed_l, owed_r, allowed = budget_setup(
+        state[N_X], state[N_Y], state[G], state[RHO], state[BUDGET], valid, u_ref[0], u_ref[1],
+        ref_sign, ref_theta, has_prev, p0, p1, prev_sign, prev_theta, decel, delay_s, dt_s)
+    state[SIGN_G] = sign_g
+    state[ABS_G] = abs_g
+    state[NEED_L] = need_l
+    state[NEED_R] = need_r
+    state[OWED_L] = owed_l
+    state[OWED_R] = owed_r
+    k = choose_bounds(state[BUDGET], state[N_X], state[N_Y], state[SIGN_G], state[ABS_G],
+                      state[RHO], allowed, bonus, u_ref[0], u_ref[1], ref_sign, ref_theta, decel,
+                      delay_s)
+    A, b, point_of_row = bound_rows(k, state[BUDGET], state[OWED_L], state[OWED_R], state[NEED_L],
+                                    state[NEED_R], state[N_X], state[N_Y], state[ABS_G],
+                                    state[RHO], state[SIGN_G], yaw_share, decel, yaw_decel,
+                                    delay_s, speed_limit, yaw_limit)
+    return clearance, all_p, all_d, offsets, state, allowed, k, A, b, point_of_row
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def rechoose(state: FloatArray, allowed: NDArray[np.bool_], bonus: FloatArray, u: FloatArray,
+             k_prev: NDArray[np.intp], decel: float, yaw_decel: float, delay_s: float,
+             yaw_share: float, speed_limit: float, yaw_limit: float
+             ) -> tuple[NDArray[np.intp], NDArray[np.bool_], bool, FloatArray, FloatArray,
+                        NDArray[np.intp]]:  # pragma: no cover (compiled)
+    """The bounds chosen at the twist ``u``, which changed from ``k_prev``, whether any did, and
+    (when any did) their rows (``BudgetRows.choose`` and ``rows``)."""
+    toward, theta = yaw_terms(u[2], yaw_decel, delay_s)
+    k = choose_bounds(state[BUDGET], state[N_X], state[N_Y], state[SIGN_G], state[ABS_G],
+                      state[RHO], allowed, bonus, u[0], u[1], toward, theta, decel, delay_s)
+    changed = k != k_prev
+    if not changed.any():
+        return k, changed, False, np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=np.intp)
+    A, b, point_of_row = bound_rows(k, state[BUDGET], state[OWED_L], state[OWED_R], state[NEED_L],
+                                    state[NEED_R], state[N_X], state[N_Y], state[ABS_G],
+                                    state[RHO], state[SIGN_G], yaw_share, decel, yaw_decel,
+                                    delay_s, speed_limit, yaw_limit)
+    return k, changed, True, A, b, point_of_row
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def qp_inputs(A: FloatArray, b: FloatArray, A_prev: FloatArray, has_prev: bool, A_hard: FloatArray,
+              b_hard: FloatArray, W: FloatArray, u_ref: FloatArray, yaw_brake: float,
+              linear_brake: float
+              ) -> tuple[FloatArray, FloatArray, bool, FloatArray, FloatArray,
+                         bool]:  # pragma: no cover (compiled)
+    """daqp's inputs of the filter's weighted projection (``SafetyFilter._solve``).
+
+    From ``prev`` (``A_prev = A @ prev``) a row that cannot be met within one step becomes braking
+    toward it: ``b_eff = max(b, A prev − brake)``, ``brake`` = ``yaw_brake`` (α dt) for a yaw row,
+    ``linear_brake`` (a dt) else. The problem in ``z = W u``: rows ``[A; A_hard] W⁻¹``, bounds
+    ``[b_eff; b_hard]``, then ``daqp_inputs`` of ``(W u_ref, rows, bounds)``.
+
+    Returns:
+        (rows, bounds, relaxed: whether some b_eff > b + 1e-12, f, upper, infeasible).
+    """
+    m = A.shape[0]
+    h = A_hard.shape[0]
+    rows = np.empty((m + h, 3))
+    bounds = np.empty(m + h)
+    relaxed = False
+    for i in range(m):
+        v = b[i]
+        if has_prev:
+            x = A_prev[i] - (yaw_brake if A[i, 2] != 0.0 else linear_brake)
+            if math.isnan(v) or math.isnan(x):
+                v = math.nan
+            elif x > v:
+                v = x
+            relaxed = relaxed or v > b[i] + 1e-12
+        bounds[i] = v
+        for j in range(3):
+            rows[i, j] = A[i, j] * (1.0 / W[j])
+    for i in range(h):
+        bounds[m + i] = b_hard[i]
+        for j in range(3):
+            rows[m + i, j] = A_hard[i, j] * (1.0 / W[j])
+    z = np.empty(3)
+    for j in range(3):
+        z[j] = W[j] * u_ref[j]
+    f, upper, infeasible = daqp_inputs(z, rows, bounds)
+    return rows, bounds, relaxed, f, upper, infeasible
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _safe(twist: FloatArray, near_p: FloatArray, near_off: NDArray[np.intp], bodies: FloatArray,
+          threshold: float, dt_s: float, hold_s: float, decel: float, yaw_decel: float,
+          max_steps: int, coarse_samples: int, max_samples: int) -> bool:  # pragma: no cover
+    """Whether every body's maneuver bound (``backup_clearance``) is ≥ ``threshold``."""
+    poses, sweep = maneuver_poses(twist[0], twist[1], twist[2], dt_s, hold_s, decel, yaw_decel,
+                                  max_steps)
+    for bi in range(bodies.shape[0]):
+        lo = near_off[bi]
+        hi = near_off[bi + 1]
+        if hi == lo:
+            continue
+        c = clearance_bound(poses, sweep, near_p[lo:hi], bodies[bi, BODY_HX], bodies[bi, BODY_HY],
+                            bodies[bi, BODY_CX], bodies[bi, BODY_CY], bodies[bi, BODY_YAW],
+                            bodies[bi, BODY_RADIUS], True, threshold, coarse_samples, max_samples)
+        if not c >= threshold:
+            return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def verify_twist(u: FloatArray, fallback: FloatArray, seen_p: FloatArray, seen_d: FloatArray,
+                 seen_off: NDArray[np.intp], bodies: FloatArray, threshold: float, limit_m: float,
+                 dt_s: float, hold_s: float, decel: float, yaw_decel: float, max_steps: int,
+                 coarse_samples: int, max_samples: int, bisections: int
+                 ) -> tuple[FloatArray, bool]:  # pragma: no cover (compiled)
+    """``SafetyFilter._verify``: ``u`` if its maneuver keeps ``threshold`` from every seen point
+    closer than ``limit_m``, else the largest verified fraction of the way from ``fallback``
+    (``bisections`` halvings), else ``fallback`` (not verified)."""
+    nb = bodies.shape[0]
+    near_off = np.zeros(nb + 1, dtype=np.intp)
+    for bi in range(nb):
+        n = 0
+        for q in range(seen_off[bi], seen_off[bi + 1]):
+            if seen_d[q] < limit_m:
+                n += 1
+        near_off[bi + 1] = near_off[bi] + n
+    if near_off[nb] == 0:
+        return u, True
+    near_p = np.empty((near_off[nb], 2))
+    r = 0
+    for q in range(seen_d.size):
+        if seen_d[q] < limit_m:
+            near_p[r, 0] = seen_p[q, 0]
+            near_p[r, 1] = seen_p[q, 1]
+            r += 1
+    args = (near_p, near_off, bodies, threshold, dt_s, hold_s, decel, yaw_decel, max_steps,
+            coarse_samples, max_samples)
+    if _safe(u, *args):
+        return u, True
+    if not _safe(fallback, *args):
+        return fallback, False
+    lo, hi = 0.0, 1.0
+    step = np.empty(3)
+    for j in range(3):
+        step[j] = u[j] - fallback[j]
+    trial = np.empty(3)
+    for _ in range(bisections):
+        mid = 0.5 * (lo + hi)
+        for j in range(3):
+            trial[j] = fallback[j] + mid * step[j]
+        if _safe(trial, *args):
+            lo = mid
+        else:
+            hi = mid
+    out = np.empty(3)
+    for j in range(3):
+        out[j] = fallback[j] + lo * step[j]
+    return out, True
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def hard_bounds(normals_prev: FloatArray, yaw_prev: float, speed_bound: float, accel_bound: float,
+                yaw_accel_bound: float) -> FloatArray:  # pragma: no cover (compiled)
+    """Bounds of ``SafetyFilter._hard_rows`` from the previous command: the 16-gon of the speed
+    limit, that of the acceleration limit about ``prev`` (``normals_prev`` = normals · prev), and
+    the yaw rate within one step of acceleration of ``yaw_prev``."""
+    n = normals_prev.size
+    b = np.empty(2 * n + 2)
+    for i in range(n):
+        b[i] = speed_bound
+        b[n + i] = normals_prev[i] + accel_bound
+    b[2 * n] = yaw_prev + yaw_accel_bound
+    b[2 * n + 1] = -yaw_prev + yaw_accel_bound
+    return b

@@ -24,9 +24,9 @@ import numpy as np
 from loadshare.io_types import FloatArray
 from loadshare.safety._backup_kernels import clearance_bound, maneuver_poses
 
-_MAX_STEPS = 400  # braking periods simulated at most (4 s at 100 Hz: more than any stop needs)
-_COARSE_SAMPLES = 6  # poses every point is checked at
-_MAX_SAMPLES = 64  # poses the doubtful points are checked at (the sweep margin grows beyond)
+MAX_STEPS = 400  # braking periods simulated at most (4 s at 100 Hz: more than any stop needs)
+COARSE_SAMPLES = 6  # poses every point is checked at
+MAX_SAMPLES = 64  # poses the doubtful points are checked at (the sweep margin grows beyond)
 
 
 def backup_poses(twist: FloatArray, dt_s: float, hold_s: float, decel: float,
@@ -48,7 +48,7 @@ def backup_poses(twist: FloatArray, dt_s: float, hold_s: float, decel: float,
     # ∫ R(ω t) dt over the step, i.e. (sin(ωT)/ω, (1 − cos(ωT))/ω), and (T, 0) for ω = 0 (a
     # compiled loop: the maneuver is a few hundred steps of scalar arithmetic).
     return maneuver_poses(float(twist[0]), float(twist[1]), float(twist[2]), float(dt_s),
-                         float(hold_s), float(decel), float(yaw_decel), _MAX_STEPS)
+                         float(hold_s), float(decel), float(yaw_decel), MAX_STEPS)
 
 
 def backup_clearance(twist: FloatArray, points: FloatArray, half_extents_m: tuple[float, float],
@@ -80,24 +80,26 @@ def backup_clearance(twist: FloatArray, points: FloatArray, half_extents_m: tupl
     # A compiled loop. With a threshold: the rectangle stays inside the circle of ``radius`` about
     # the base origin, which moves only with the linear part, so points farther than radius +
     # threshold from that path (less its sampling margin) are safe whatever the rotation (spinning
-    # in place skips them all). The rest is checked at about _COARSE_SAMPLES poses evenly spaced in
+    # in place skips them all). The rest is checked at about COARSE_SAMPLES poses evenly spaced in
     # swept length ``|v| t + radius |wz| t``, less half the largest step between them; the doubtful
-    # ones again at _MAX_SAMPLES poses. The rectangle's pose along the maneuver is the base pose
+    # ones again at MAX_SAMPLES poses. The rectangle's pose along the maneuver is the base pose
     # composed with its fixed offset.
     return float(clearance_bound(poses, sweep, np.ascontiguousarray(points, dtype=np.float64),
                                  float(hx), float(hy), float(center_xy_m[0]), float(center_xy_m[1]),
                                  float(yaw_rad), radius, threshold_m is not None,
                                  0.0 if threshold_m is None else float(threshold_m),
-                                 _COARSE_SAMPLES, _MAX_SAMPLES))
+                                 COARSE_SAMPLES, MAX_SAMPLES))
 
 
 def brake_once(twist: FloatArray, dt_s: float, decel: float, yaw_decel: float) -> FloatArray:
     """The command one period later on the braking maneuver of ``twist`` (its first braking step)."""
-    out = np.array(twist, dtype=np.float64)
-    v = math.hypot(out[0], out[1])
+    t = np.asarray(twist, dtype=np.float64)
+    x, y, w = float(t[0]), float(t[1]), float(t[2])  # plain floats: the same products as in numpy
+    v = math.hypot(x, y)
     if v > 0.0:
-        out[:2] *= max(v - decel * dt_s, 0.0) / v
-    w = abs(out[2])
-    if w > 0.0:
-        out[2] *= max(w - yaw_decel * dt_s, 0.0) / w
-    return out
+        f = max(v - decel * dt_s, 0.0) / v
+        x, y = x * f, y * f
+    a = abs(w)
+    if a > 0.0:
+        w *= max(a - yaw_decel * dt_s, 0.0) / a
+    return np.array([x, y, w])

@@ -40,7 +40,7 @@ from loadshare.safety._bounds_kernels import (
 
 BoolArray = NDArray[np.bool_]
 
-_FACE_BONUS = np.array([0.0, 1e-7, 1e-7, 0.0])  # [m] on a tie prefer a face line
+FACE_BONUS = np.array([0.0, 1e-7, 1e-7, 0.0])  # [m] on a tie prefer a face line
 
 
 def braking_speed(budget: ArrayLike, decel: float, delay_s: float) -> FloatArray:
@@ -191,7 +191,7 @@ class BudgetRows:
         toward, theta = self._yaw_terms(float(u[2]))
         c = self.c
         chosen: NDArray[np.intp] = choose_bounds(c.budget, c.n_x, c.n_y, self.sign_g, self.abs_g, c.rho,
-                                           self.allowed, _FACE_BONUS, float(u[0]), float(u[1]),
+                                           self.allowed, FACE_BONUS, float(u[0]), float(u[1]),
                                            toward, theta, self.a, self.tau)
         return chosen
 

@@ -38,16 +38,21 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray, StatusCode
 from loadshare.params import LimitsParams, SafetyParams
-from loadshare.safety._filter_kernels import body_points, within
-from loadshare.safety.backup import backup_clearance, brake_once
-from loadshare.safety.bounds import BudgetRows, Candidates
-from loadshare.safety.limits import base_speed_scale, controlled_stop_twist, limit_base_twist
-from loadshare.safety.qp import project_onto_polyhedron
+from loadshare.safety import _filter_kernels as kernels
+from loadshare.safety.backup import COARSE_SAMPLES, MAX_SAMPLES, MAX_STEPS, brake_once
+from loadshare.safety.bounds import FACE_BONUS
+from loadshare.safety.limits import (
+    base_speed_scale,
+    controlled_stop_twist,
+    limit_base_twist,
+    limited_base_twist,
+)
+from loadshare.safety.qp import project_onto_polyhedron, solve_prepared
 
 SafetyState = Literal["ok", "slowing", "stopped"]
 
@@ -63,6 +68,7 @@ _SLACK_WEIGHT = 1e3  # [-] sqrt of the penalty on a violation (1 mm/s costs like
 _VERIFY_FRACTION = 0.75  # the maneuver must keep this fraction of d_stop
 _DECIMATION_CELL_M = 0.01  # [m] grid of the point decimation
 _DECIMATE_ABOVE = 64  # points: fewer are used as they are
+_ZERO3 = np.zeros(3)  # read only: the placeholder of an absent twist in the compiled calls
 _STATE_CODES: dict[str, StatusCode] = {
     "ok": StatusCode.OK,
     "slowing": StatusCode.SLOWING_FOR_OBSTACLE,
@@ -126,8 +132,8 @@ class SafetyResult:
 
 
 @dataclass
-class _BodyPoints:
-    """The points of one call that are not artefacts, near one body.
+class _Seen:
+    """The points of one call that are not artefacts, near each body (what the verification sees).
 
     A dense scan puts a point every 2–5 mm near the robot, and rows from points a few millimetres
     apart are the same constraint: above ``_DECIMATE_ABOVE`` points one is kept per grid cell, cells
@@ -139,15 +145,23 @@ class _BodyPoints:
     dropped ones.
     """
 
-    body: BodyRectangle
-    clearance: float  # smallest clearance of all its points [m] (inf: none)
-    points: FloatArray  # (N, 2) base_link [m], those within the restriction, decimated
-    local: FloatArray  # (N, 2) body frame [m]
-    distance: FloatArray  # (N,) signed clearance [m]
+    clearance: float  # smallest clearance of all points to any body [m] (inf: none)
+    points: FloatArray  # (K, 2) base_link [m], body after body, each restricted and decimated
+    distance: FloatArray  # (K,) signed clearance to its body [m]
+    offsets: NDArray[np.intp]  # (bodies + 1,) body b's points are [offsets[b], offsets[b + 1])
 
-    def within(self, distance_m: float) -> tuple[FloatArray, FloatArray]:
-        """The points (base, body frame) closer than ``distance_m``."""
-        return within(self.points, self.local, self.distance, distance_m)
+
+@dataclass
+class _Rows:
+    """The bounds of the points near the bodies at one call and the rows of the chosen ones
+    (``kernels.gather_rows``): ``A u ≤ b``, the last two rows on the yaw rate."""
+
+    state: FloatArray  # (11, M, 4) candidates and budgets (planes kernels.N_X … OWED_R)
+    allowed: NDArray[np.bool_]  # (M, 4) bounds that may certify their point this step
+    k: NDArray[np.intp]  # (M,) the chosen bound of every point
+    A: FloatArray  # (L + 2, 3)
+    b: FloatArray  # (L + 2,)
+    point_of_row: NDArray[np.intp]  # (L,) the point of every linear row
 
 
 class SafetyFilter:
@@ -175,6 +189,8 @@ class SafetyFilter:
         self._a = self._decel * _COS_POLY / math.sqrt(2.0)
         self._alpha = min(params.yaw_decel_radps2, limits.base_yaw_accel_radps2)
         self._W = np.array([1.0, 1.0, params.yaw_weight_m])
+        self._Winv = 1.0 / self._W
+        self._b_speed = np.full(_POLYGON_SIDES, limits.base_speed_mps * _COS_POLY)
 
     def set_extra_bodies(self, extra_bodies: tuple[BodyRectangle, ...]) -> None:
         """Replace the rectangles kept clear besides the footprint (e.g. the board and the arm at
@@ -182,6 +198,24 @@ class SafetyFilter:
         self.bodies = (self._footprint, *extra_bodies)
         self._radii = [math.hypot(*b.center_xy_m) + math.hypot(*b.half_extents_m) for b in self.bodies]
         self._radius = max(self._radii)
+        # The compiled loops' view of the bodies (kernels.BODY_* columns) and, for each body moved
+        # or turned on the base, the offset and rotation that give the points in its frame.
+        table = np.zeros((len(self.bodies), kernels.BODY_COLUMNS))
+        self._frames: list[tuple[int, FloatArray, FloatArray]] = []
+        for i, (body, radius) in enumerate(zip(self.bodies, self._radii, strict=True)):
+            # Over a body that is above what it covers (the board), a point closer than half of
+            # d_stop came from under it: the rows and the verification keep a point that approaches
+            # from outside at 0.75 d_stop or more, so only an obstacle lower than the body gets
+            # that close.
+            real_above = (0.5 * self.params.d_stop_m if body.above_what_is_inside
+                          else -self.params.max_penetration_m)
+            table[i] = (body.half_extents_m[0], body.half_extents_m[1], body.center_xy_m[0],
+                        body.center_xy_m[1], body.yaw_rad, radius, real_above, 0.0)
+            if body.center_xy_m != (0.0, 0.0) or body.yaw_rad != 0.0:
+                c, s = math.cos(body.yaw_rad), math.sin(body.yaw_rad)
+                self._frames.append((i, np.asarray(body.center_xy_m), np.array([[c, -s], [s, c]])))
+                table[i, kernels.BODY_MOVED] = 1.0
+        self._bodies_table = table
 
     def influence_distance_m(self, dt_s: float, speed_mps: float | None = None,
                              yaw_rate_radps: float | None = None) -> float:
@@ -239,9 +273,10 @@ class SafetyFilter:
         finite = np.isfinite(pts)
         if not finite.all():
             pts = pts[finite[:, 0] & finite[:, 1]]
+        pts = np.ascontiguousarray(pts)
 
         if not self.params.enabled:
-            clearance = min(self._body_points(pts, body, -math.inf).clearance for body in self.bodies)
+            clearance = self._seen(pts, -math.inf, -math.inf, None, None, dt_s)[0].clearance
             u = u_in.copy() if np.isfinite(u_in).all() else np.zeros(3)
             return SafetyResult(u, u.copy(), 1.0, 0.0, clearance, "ok", 0, 0)
 
@@ -251,65 +286,61 @@ class SafetyFilter:
             u_ref = base_speed_scale(u_in, self.limits) * u_in
             influence = self.influence_distance_m(dt_s)
         else:
-            u_ref = limit_base_twist(u_in, prev, dt_s, self.limits).value
+            u_ref = limited_base_twist(u_in, prev, float(dt_s), self.limits)  # both finite
             # Whatever this step commands lies within one step of acceleration from prev.
             influence = self.influence_distance_m(
                 dt_s, math.hypot(prev[0], prev[1]) + self.limits.base_accel_mps2 * dt_s,
                 abs(prev[2]) + self.limits.base_yaw_accel_radps2 * dt_s)
 
         # the verification never looks farther than influence + 0.05
-        seen = [self._body_points(pts, body, influence + 0.05) for body in self.bodies]
-        clearance = min(s.clearance for s in seen)
-        parts = []
-        for s, radius in zip(seen, self._radii, strict=True):
-            P, local = s.within(influence)
-            if P.shape[0]:
-                parts.append(Candidates.of_points(P, local, s.body.half_extents_m, s.body.yaw_rad,
-                                                  radius, self.params.d_stop_m))
-        n_points = sum(p.n_x.shape[0] for p in parts)
+        seen, rows = self._seen(pts, influence + 0.05, influence, u_ref, prev, dt_s)
+        n_points = 0 if rows is None else rows.state.shape[1]
         u, feasible, n_active = u_ref, True, 0
-        if parts:
-            u, feasible, n_active = self._apply_rows(Candidates.stack(parts), u_ref, prev, dt_s)
-        u, verified = self._verify(u, prev, seen, clearance, dt_s)
+        if rows is not None:
+            u, feasible, n_active = self._apply_rows(rows, u_ref, prev, dt_s)
+        u, verified = self._verify(u, prev, seen, dt_s)
 
         W = self._W
-        w_ref = float(np.linalg.norm(W * u_ref))
-        reduction = float(np.linalg.norm(W * (u - u_ref)))
-        scale = 1.0 if w_ref <= 1e-12 else min(1.0, float(np.linalg.norm(W * u)) / w_ref)
+        w_ref = _norm3(W, u_ref)
+        reduction = _norm3(W, u - u_ref)
+        scale = 1.0 if w_ref <= 1e-12 else min(1.0, _norm3(W, u) / w_ref)
         state: SafetyState = "ok"
         if reduction > 1e-9:
             stop = self.params.stop_speed_mps
             at_rest = math.hypot(u[0], u[1]) <= stop and abs(u[2]) * W[2] <= stop
             state = "stopped" if at_rest else "slowing"
-        return SafetyResult(u.copy(), u_ref.copy(), scale, reduction, clearance, state, n_active,
+        return SafetyResult(u.copy(), u_ref.copy(), scale, reduction, seen.clearance, state, n_active,
                             n_points, feasible and verified)
 
     # ----------------------------------------------------------------------------------------------
-    def _body_points(self, pts: FloatArray, body: BodyRectangle, restrict_m: float) -> _BodyPoints:
-        """The points that are not artefacts (deeper inside than ``max_penetration_m``), and of
-        those the ones closer than ``restrict_m``, decimated (see :class:`_BodyPoints`)."""
-        local = pts
-        if body.center_xy_m != (0.0, 0.0) or body.yaw_rad != 0.0:
-            c, s = math.cos(body.yaw_rad), math.sin(body.yaw_rad)
-            local = (pts - np.asarray(body.center_xy_m)) @ np.array([[c, -s], [s, c]])
-        # Over a body that is above what it covers (the board), a point closer than half of d_stop
-        # came from under it: the rows and the verification keep a point that approaches from
-        # outside at 0.75 d_stop or more, so only an obstacle lower than the body gets that close.
-        real_above = (0.5 * self.params.d_stop_m if body.above_what_is_inside
-                      else -self.params.max_penetration_m)
-        hx, hy = body.half_extents_m
-        clearance, P, L, D = body_points(pts, local, float(hx), float(hy), real_above,
-                                         float(restrict_m), _DECIMATE_ABOVE, _DECIMATION_CELL_M)
-        return _BodyPoints(body, clearance, P, L, D)
+    def _seen(self, pts: FloatArray, restrict_m: float, influence_m: float, u_ref: FloatArray | None,
+              prev: FloatArray | None, dt_s: float) -> tuple[_Seen, _Rows | None]:
+        """The points that are not artefacts (deeper inside than ``max_penetration_m``; see
+        ``set_extra_bodies`` for the board), of those the ones closer than ``restrict_m`` to each
+        body, decimated (see :class:`_Seen`), and the rows of those closer than ``influence_m`` at
+        ``u_ref`` (None: no point is that close, or no ``u_ref``)."""
+        local_all = np.empty((len(self.bodies), pts.shape[0], 2))
+        for i, center, rotation in self._frames:
+            np.matmul(pts - center, rotation, out=local_all[i])
+        lim = self.limits
+        has_prev = prev is not None
+        (clearance, seen_p, seen_d, offsets, state, allowed, k, A, b,
+         point_of_row) = kernels.gather_rows(
+            pts, local_all, self._bodies_table, float(restrict_m), float(influence_m),
+            self.params.d_stop_m, _DECIMATE_ABOVE, _DECIMATION_CELL_M,
+            _ZERO3 if u_ref is None else u_ref, has_prev, _ZERO3 if prev is None else prev, self._a,
+            self._alpha, max(self.params.delay_s, dt_s), float(dt_s), FACE_BONUS,
+            self.params.yaw_budget_fraction, lim.base_speed_mps, lim.base_yaw_rate_radps)
+        seen = _Seen(clearance, seen_p, seen_d, offsets)
+        if u_ref is None or k.size == 0:
+            return seen, None
+        return seen, _Rows(state, allowed, k, A, b, point_of_row)
 
-    def _apply_rows(self, cand: Candidates, u_ref: FloatArray, prev: FloatArray | None,
+    def _apply_rows(self, rows: _Rows, u_ref: FloatArray, prev: FloatArray | None,
                     dt_s: float) -> tuple[FloatArray, bool, int]:
         """The request, or the QP solution when a row is violated: (twist, feasible, n_active)."""
-        rows = BudgetRows(cand, u_ref, prev, self._a, self._alpha, max(self.params.delay_s, dt_s),
-                          dt_s, self.params.yaw_budget_fraction)
         lim = self.limits
-        k = rows.choose(u_ref)
-        A, b, point_of_row = rows.rows(k, lim.base_speed_mps, lim.base_yaw_rate_radps)
+        k, A, b, point_of_row = rows.k, rows.A, rows.b, rows.point_of_row
         if not float(np.max(A @ u_ref - b)) > 1e-9:
             return u_ref, True, 0
         u, feasible, active = self._solve(u_ref, A, b, prev, dt_s)
@@ -318,12 +349,13 @@ class SafetyFilter:
         # the base slides along): choose again there and re-solve while the choice changes. A row
         # depends on its own point only, so when no active row changed and the solution meets the
         # new rows, it is still optimal (same KKT point) and the re-solve is skipped.
+        tau = max(self.params.delay_s, dt_s)
         for _ in range(_RECHOOSE):
-            k_again = rows.choose(u)
-            changed = k_again != k
-            if not changed.any():
+            k_again, changed, any_changed, A2, b2, rows2 = kernels.rechoose(
+                rows.state, rows.allowed, FACE_BONUS, u, k, self._a, self._alpha, tau,
+                self.params.yaw_budget_fraction, lim.base_speed_mps, lim.base_yaw_rate_radps)
+            if not any_changed:
                 break
-            A2, b2, rows2 = rows.rows(k_again, lim.base_speed_mps, lim.base_yaw_rate_radps)
             lin_active = [i for i in active if i < A.shape[0] - 2]
             yaw_active = [i - (A.shape[0] - 2) for i in active if i >= A.shape[0] - 2]
             same = (not changed[point_of_row[lin_active]].any()
@@ -336,18 +368,14 @@ class SafetyFilter:
         # Guard (identity up to rounding: the QP kept the 16-gons inside the discs).
         u = limit_base_twist(u, prev, dt_s, lim).value if prev is not None else base_speed_scale(u, lim) * u
         return u, feasible, len(active)
-
     def _hard_rows(self, prev: FloatArray | None, dt_s: float) -> tuple[FloatArray, FloatArray]:
         """Speed limits and, from ``prev``, acceleration limits as rows ``A u ≤ b``."""
         lim = self.limits
-        n = _POLYGON_SIDES
         if prev is None:
-            return _POLY_ROWS, np.full(n, lim.base_speed_mps * _COS_POLY)
-        b = np.empty(2 * n + 2)
-        b[:n] = lim.base_speed_mps * _COS_POLY
-        b[n:2 * n] = _POLY_NORMALS @ prev[:2] + lim.base_accel_mps2 * dt_s * _COS_POLY
-        b[-2] = prev[2] + lim.base_yaw_accel_radps2 * dt_s
-        b[-1] = -prev[2] + lim.base_yaw_accel_radps2 * dt_s
+            return _POLY_ROWS, self._b_speed
+        b = kernels.hard_bounds(_POLY_NORMALS @ prev[:2], prev[2], lim.base_speed_mps * _COS_POLY,
+                                lim.base_accel_mps2 * dt_s * _COS_POLY,
+                                lim.base_yaw_accel_radps2 * dt_s)
         return _HARD_ROWS, b
 
     def _solve(self, u_ref: FloatArray, A: FloatArray, b: FloatArray, prev: FloatArray | None,
@@ -362,20 +390,19 @@ class SafetyFilter:
             (twist, whether every row was met, indices of the obstacle rows in the active set).
         """
         A_hard, b_hard = self._hard_rows(prev, dt_s)
-        Winv = 1.0 / self._W
+        Winv = self._Winv
         m = A.shape[0]
-        b_eff = b
-        relaxed = False
-        if prev is not None:
-            brake = np.where(A[:, 2] != 0.0, self._alpha, self._a) * dt_s
-            b_eff = np.maximum(b, A @ prev - brake)
-            relaxed = bool(np.any(b_eff > b + 1e-12))
-        res = project_onto_polyhedron(self._W * u_ref, np.vstack([A, A_hard]) * Winv,
-                                      np.concatenate([b_eff, b_hard]))
-        if res.feasible:
-            u = res.z * Winv
-            met = not relaxed or bool(np.all(A @ u <= b + 1e-6))
-            return u, met, [i for i in res.active if i < m]
+        has_prev = prev is not None
+        rows, b_all, relaxed, f, upper, infeasible = kernels.qp_inputs(
+            A, b, b if prev is None else A @ prev, has_prev, A_hard, b_hard, self._W, u_ref,
+            self._alpha * dt_s, self._a * dt_s)
+        if not infeasible:
+            solved, z, lam, _ = solve_prepared(f, rows, upper)
+            if solved:
+                u = z * Winv
+                met = not relaxed or bool(np.all(A @ u <= b + 1e-6))
+                return u, met, [int(i) for i in np.flatnonzero(lam[:m] > 0.0)]
+        b_eff = b_all[:m]
         # Least violation: one slack σ ≥ 0 on every obstacle row, weighted heavily.
         A_slack = np.zeros((m + A_hard.shape[0] + 1, 4))
         A_slack[:m, :3] = A * Winv
@@ -390,42 +417,34 @@ class SafetyFilter:
             return np.zeros(3), False, []
         return controlled_stop_twist(prev, dt_s, self.limits), False, []
 
-    def _verify(self, u: FloatArray, prev: FloatArray | None, seen: list[_BodyPoints],
-                clearance: float, dt_s: float) -> tuple[FloatArray, bool]:
+    def _verify(self, u: FloatArray, prev: FloatArray | None, seen: _Seen,
+                dt_s: float) -> tuple[FloatArray, bool]:
         """Check ``u`` by its braking maneuver; if it fails, back off toward ``brake(prev)``.
 
         The maneuver must keep ``0.75 d_stop`` (or the present clearance if that is smaller: then
         the base may move but not get closer). ``brake(prev)`` continues the maneuver verified one
-        period ago, so it is safe whenever that one was: it is the answer of last resort.
+        period ago, so it is safe whenever that one was: it is the answer of last resort. (A
+        compiled loop: the points closer than the threshold plus the maneuver's reach, and per
+        trial twist :func:`~loadshare.safety.backup.backup_clearance` of every body; the largest
+        safe fraction of the way from the fallback to ``u`` by ``_BISECTIONS`` halvings.)
 
         Returns:
             (twist, whether a verified twist was found).
         """
         hold = max(self.params.delay_s, dt_s)
         decel, yaw_decel = self._decel, self._alpha
-        threshold = min(_VERIFY_FRACTION * self.params.d_stop_m, clearance - 1e-4)
+        threshold = min(_VERIFY_FRACTION * self.params.d_stop_m, seen.clearance - 1e-4)
         reach = (_stopping_distance(math.hypot(u[0], u[1]), decel, hold)
                  + self._radius * _stopping_distance(abs(u[2]), yaw_decel, hold))
-        near = [(s.body, s.within(threshold + reach + 0.05)[0]) for s in seen]
-        near = [(body, P) for body, P in near if P.shape[0]]
-        if not near:
-            return u, True
-
-        def safe(twist: FloatArray) -> bool:
-            return all(backup_clearance(twist, P, body.half_extents_m, dt_s, hold, decel, yaw_decel,
-                                        body.center_xy_m, body.yaw_rad, threshold) >= threshold
-                       for body, P in near)
-
-        if safe(u):
-            return u, True
         fallback = np.zeros(3) if prev is None else brake_once(prev, dt_s, decel, yaw_decel)
-        if not safe(fallback):
-            return fallback, False
-        lo, hi = 0.0, 1.0  # the largest safe fraction of the way from the fallback to u
-        for _ in range(_BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            if safe(fallback + mid * (u - fallback)):
-                lo = mid
-            else:
-                hi = mid
-        return fallback + lo * (u - fallback), True
+        out, verified = kernels.verify_twist(
+            u, fallback, seen.points, seen.distance, seen.offsets, self._bodies_table, threshold,
+            threshold + reach + 0.05, float(dt_s), hold, decel, yaw_decel, MAX_STEPS,
+            COARSE_SAMPLES, MAX_SAMPLES, _BISECTIONS)
+        return out, verified
+
+
+def _norm3(W: FloatArray, v: FloatArray) -> float:
+    """``‖W v‖`` of 3-vectors as plain floats (the same arithmetic as ``np.linalg.norm``)."""
+    x, y, z = W[0] * v[0], W[1] * v[1], W[2] * v[2]
+    return math.sqrt(x * x + y * y + z * z)

@@ -149,6 +149,20 @@ def limit_base_twist(twist_base: ArrayLike, twist_prev: ArrayLike, dt_s: float,
 def _limit_base(u: Sequence[float], prev: Sequence[float], dt: float,
                 limits: LimitsParams) -> LimitedVector:
     """:func:`limit_base_twist` of checked floats (``dt`` ≥ 0)."""
+    value, s_v, s_a, s_p = _limit_base_floats(u, prev, dt, limits)
+    return LimitedVector(np.array(value), s_v, s_a, s_p < 1.0)
+
+
+def limited_base_twist(twist_base: FloatArray, twist_prev: FloatArray, dt_s: float,
+                       limits: LimitsParams) -> FloatArray:
+    """``limit_base_twist(...).value`` of two finite float64 (3,) vectors and ``dt_s`` ≥ 0, without
+    the checks and the :class:`LimitedVector` (the safety filter's hot path)."""
+    return np.array(_limit_base_floats(twist_base.tolist(), twist_prev.tolist(), dt_s, limits)[0])
+
+
+def _limit_base_floats(u: Sequence[float], prev: Sequence[float], dt: float, limits: LimitsParams
+                       ) -> tuple[list[float], float, float, float]:
+    """(limited twist, speed scale, acceleration scale, final speed scale) in plain floats."""
     vx, vy, wz = u
     px, py, pz = prev
     s_v = base_speed_scale(u, limits)
@@ -156,7 +170,7 @@ def _limit_base(u: Sequence[float], prev: Sequence[float], dt: float,
     s_a = base_accel_scale(change, dt, limits)
     u2 = (px + s_a * change[0], py + s_a * change[1], pz + s_a * change[2])
     s_p = base_speed_scale(u2, limits)
-    return LimitedVector(np.array([s_p * u2[0], s_p * u2[1], s_p * u2[2]]), s_v, s_a, s_p < 1.0)
+    return [s_p * u2[0], s_p * u2[1], s_p * u2[2]], s_v, s_a, s_p
 
 
 def controlled_stop_twist(twist_prev: ArrayLike, dt_s: float, limits: LimitsParams) -> FloatArray:

@@ -66,11 +66,30 @@ def project_onto_polyhedron(z0: ArrayLike, A: ArrayLike, b: ArrayLike) -> Projec
     f, upper, infeasible = daqp_inputs(z, A_arr, b_arr)  # zero rows skipped, bounds capped at 1e30
     if infeasible:
         return ProjectionResult(z, False, (), np.zeros(0), 0)  # 0·z ≤ b < 0 has no solution
-    H, lower, sense = _fixed_inputs(z.size, b_arr.size)
-    x, _, flag, info = daqp.solve(H, f, A_arr, upper, lower, sense)
-    if flag < 1:
-        return ProjectionResult(z, False, (), np.zeros(0), int(info.get("iterations", 0)))
-    lam = np.asarray(info["lam"], dtype=np.float64)
+    feasible, x, lam, iterations = solve_prepared(f, A_arr, upper)
+    if not feasible:
+        return ProjectionResult(z, False, (), np.zeros(0), iterations)
     active = np.flatnonzero(lam > 0.0)
-    return ProjectionResult(np.asarray(x, dtype=np.float64), True, tuple(int(i) for i in active),
-                            lam[active], int(info["iterations"]))
+    return ProjectionResult(x, True, tuple(int(i) for i in active), lam[active], iterations)
+
+
+def solve_prepared(f: FloatArray, A: FloatArray, upper: FloatArray
+                   ) -> tuple[bool, FloatArray, FloatArray, int]:
+    """daqp on the inputs :func:`project_onto_polyhedron` prepares (``daqp_inputs``): the
+    projection of ``−f`` onto ``{z : A z ≤ upper}`` without the checks and conversions.
+
+    Args:
+        f: (n,) ``−z₀``, float64.
+        A: (m, n) C-contiguous float64 rows (no zero row).
+        upper: (m,) bounds, float64, capped at 1e30.
+
+    Returns:
+        (feasible, z (the solution; meaningless when infeasible), the (m,) Lagrange multipliers,
+        iterations).
+    """
+    H, lower, sense = _fixed_inputs(f.size, upper.size)
+    x, _, flag, info = daqp.solve(H, f, A, upper, lower, sense)
+    if flag < 1:
+        return False, f, np.zeros(0), int(info.get("iterations", 0))
+    return (True, np.asarray(x, dtype=np.float64), np.asarray(info["lam"], dtype=np.float64),
+            int(info["iterations"]))
