@@ -141,6 +141,9 @@ def test_compiled_filter_equals_the_numpy_reference_on_random_scenes(seed: int) 
             boxes = [Box2D((rng.uniform(-2.0, 2.5), rng.uniform(-1.5, 1.5)),
                            (rng.uniform(0.02, 0.5), rng.uniform(0.02, 0.5))) for _ in range(5)]
             pts = scan_points(np.zeros(3), boxes, beams=int(rng.choice([181, 1081])))
+        if rng.uniform() < 0.2:  # non-finite rows anywhere: ignored
+            bad = np.array([[np.inf, 0.0], [1.0, -np.inf], [np.nan, np.nan], [0.3, np.nan]])
+            pts = np.insert(pts, rng.integers(0, pts.shape[0] + 1, 4), bad, axis=0)
         twist = np.array([rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2), rng.uniform(-2.0, 2.0)])
         if rng.uniform() < 0.05:
             twist[int(rng.integers(0, 3))] = np.nan

@@ -32,11 +32,12 @@ def body_points(pts: FloatArray, local: FloatArray, hx: float, hy: float, real_a
                 ) -> tuple[float, FloatArray, FloatArray, FloatArray]:  # pragma: no cover (compiled)
     """(clearance, points, local points, distances) of one body, restricted and decimated.
 
-    The clearance is the smallest signed distance of the points deeper than ``real_above`` (the
-    others are artefacts); of those, the points closer than ``restrict_m`` are kept, one per grid
-    cell when there are more than ``decimate_above`` (cells of ``cell_m`` within 0.2 m, doubling
-    with every doubling of the clearance beyond, at most 8×; the point kept is the first of its
-    cell, the cells in the order of their key, as ``np.unique`` gives them).
+    Rows of ``pts`` with a non-finite coordinate are skipped. The clearance is the smallest signed
+    distance of the points deeper than ``real_above`` (the others are artefacts); of those, the
+    points closer than ``restrict_m`` are kept, one per grid cell when there are more than
+    ``decimate_above`` (cells of ``cell_m`` within 0.2 m, doubling with every doubling of the
+    clearance beyond, at most 8×; the point kept is the first of its cell, the cells in the order of
+    their key, as ``np.unique`` gives them).
     """
     n = pts.shape[0]
     d = np.empty(n)
@@ -44,6 +45,8 @@ def body_points(pts: FloatArray, local: FloatArray, hx: float, hy: float, real_a
     clearance = math.inf
     k = 0
     for i in range(n):
+        if not (math.isfinite(pts[i, 0]) and math.isfinite(pts[i, 1])):
+            continue  # a non-finite point is not there (as if removed beforehand)
         di = rectangle_sd_local(local[i, 0], local[i, 1], hx, hy)[0]
         if di > real_above:
             clearance = min(clearance, di)

@@ -190,6 +190,7 @@ class SafetyFilter:
         self._alpha = min(params.yaw_decel_radps2, limits.base_yaw_accel_radps2)
         self._W = np.array([1.0, 1.0, params.yaw_weight_m])
         self._Winv = 1.0 / self._W
+        self._W_floats = (1.0, 1.0, float(params.yaw_weight_m))
         self._b_speed = np.full(_POLYGON_SIDES, limits.base_speed_mps * _COS_POLY)
 
     def set_extra_bodies(self, extra_bodies: tuple[BodyRectangle, ...]) -> None:
@@ -199,23 +200,22 @@ class SafetyFilter:
         self._radii = [math.hypot(*b.center_xy_m) + math.hypot(*b.half_extents_m) for b in self.bodies]
         self._radius = max(self._radii)
         # The compiled loops' view of the bodies (kernels.BODY_* columns) and, for each body moved
-        # or turned on the base, the offset and rotation that give the points in its frame.
-        table = np.zeros((len(self.bodies), kernels.BODY_COLUMNS))
+        # or turned on the base, the offset and rotation that give the points in its frame. Over a
+        # body that is above what it covers (the board), a point closer than half of d_stop came
+        # from under it: the rows and the verification keep a point that approaches from outside
+        # at 0.75 d_stop or more, so only an obstacle lower than the body gets that close.
+        above, penetration = 0.5 * self.params.d_stop_m, -self.params.max_penetration_m
+        rows = []
         self._frames: list[tuple[int, FloatArray, FloatArray]] = []
         for i, (body, radius) in enumerate(zip(self.bodies, self._radii, strict=True)):
-            # Over a body that is above what it covers (the board), a point closer than half of
-            # d_stop came from under it: the rows and the verification keep a point that approaches
-            # from outside at 0.75 d_stop or more, so only an obstacle lower than the body gets
-            # that close.
-            real_above = (0.5 * self.params.d_stop_m if body.above_what_is_inside
-                          else -self.params.max_penetration_m)
-            table[i] = (body.half_extents_m[0], body.half_extents_m[1], body.center_xy_m[0],
-                        body.center_xy_m[1], body.yaw_rad, radius, real_above, 0.0)
-            if body.center_xy_m != (0.0, 0.0) or body.yaw_rad != 0.0:
+            moved = body.center_xy_m != (0.0, 0.0) or body.yaw_rad != 0.0
+            rows.append((body.half_extents_m[0], body.half_extents_m[1], body.center_xy_m[0],
+                         body.center_xy_m[1], body.yaw_rad, radius,
+                         above if body.above_what_is_inside else penetration, 1.0 if moved else 0.0))
+            if moved:
                 c, s = math.cos(body.yaw_rad), math.sin(body.yaw_rad)
                 self._frames.append((i, np.asarray(body.center_xy_m), np.array([[c, -s], [s, c]])))
-                table[i, kernels.BODY_MOVED] = 1.0
-        self._bodies_table = table
+        self._bodies_table = np.array(rows, dtype=np.float64)
 
     def influence_distance_m(self, dt_s: float, speed_mps: float | None = None,
                              yaw_rate_radps: float | None = None) -> float:
@@ -270,10 +270,7 @@ class SafetyFilter:
             pts = np.zeros((0, 2))
         if pts.ndim != 2 or pts.shape[1] != 2:
             raise InputError(f"points_base has shape {pts.shape}: must be (N, 2)")
-        finite = np.isfinite(pts)
-        if not finite.all():
-            pts = pts[finite[:, 0] & finite[:, 1]]
-        pts = np.ascontiguousarray(pts)
+        pts = np.ascontiguousarray(pts)  # the compiled loops skip non-finite rows
 
         if not self.params.enabled:
             clearance = self._seen(pts, -math.inf, -math.inf, None, None, dt_s)[0].clearance
@@ -300,14 +297,17 @@ class SafetyFilter:
             u, feasible, n_active = self._apply_rows(rows, u_ref, prev, dt_s)
         u, verified = self._verify(u, prev, seen, dt_s)
 
-        W = self._W
-        w_ref = _norm3(W, u_ref)
-        reduction = _norm3(W, u - u_ref)
-        scale = 1.0 if w_ref <= 1e-12 else min(1.0, _norm3(W, u) / w_ref)
+        # ‖W u_ref‖, ‖W (u − u_ref)‖, ‖W u‖ in plain floats (the arithmetic of np.linalg.norm)
+        w0, w1, w2 = self._W_floats
+        x, y, z = u.tolist()
+        rx, ry, rz = u_ref.tolist()
+        w_ref = _norm3(w0 * rx, w1 * ry, w2 * rz)
+        reduction = _norm3(w0 * (x - rx), w1 * (y - ry), w2 * (z - rz))
+        scale = 1.0 if w_ref <= 1e-12 else min(1.0, _norm3(w0 * x, w1 * y, w2 * z) / w_ref)
         state: SafetyState = "ok"
         if reduction > 1e-9:
             stop = self.params.stop_speed_mps
-            at_rest = math.hypot(u[0], u[1]) <= stop and abs(u[2]) * W[2] <= stop
+            at_rest = math.hypot(x, y) <= stop and abs(z) * w2 <= stop
             state = "stopped" if at_rest else "slowing"
         return SafetyResult(u.copy(), u_ref.copy(), scale, reduction, seen.clearance, state, n_active,
                             n_points, feasible and verified)
@@ -366,7 +366,12 @@ class SafetyFilter:
                 break
             u, feasible, active = self._solve(u_ref, A, b, prev, dt_s)
         # Guard (identity up to rounding: the QP kept the 16-gons inside the discs).
-        u = limit_base_twist(u, prev, dt_s, lim).value if prev is not None else base_speed_scale(u, lim) * u
+        if prev is None:
+            u = base_speed_scale(u, lim) * u
+        elif np.isfinite(u).all():
+            u = limited_base_twist(u, prev, float(dt_s), lim)
+        else:
+            u = limit_base_twist(u, prev, dt_s, lim).value  # raises, as it always did
         return u, feasible, len(active)
     def _hard_rows(self, prev: FloatArray | None, dt_s: float) -> tuple[FloatArray, FloatArray]:
         """Speed limits and, from ``prev``, acceleration limits as rows ``A u ≤ b``."""
@@ -444,7 +449,6 @@ class SafetyFilter:
         return out, verified
 
 
-def _norm3(W: FloatArray, v: FloatArray) -> float:
-    """``‖W v‖`` of 3-vectors as plain floats (the same arithmetic as ``np.linalg.norm``)."""
-    x, y, z = W[0] * v[0], W[1] * v[1], W[2] * v[2]
+def _norm3(x: float, y: float, z: float) -> float:
+    """The Euclidean norm of (x, y, z), summed in order as ``np.linalg.norm`` of a 3-vector does."""
     return math.sqrt(x * x + y * y + z * z)
