@@ -43,7 +43,13 @@ from numpy.typing import ArrayLike, NDArray
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray, StatusCode
 from loadshare.params import LimitsParams, SafetyParams
-from loadshare.safety import _filter_kernels as kernels
+from loadshare.safety._filter_kernels import (
+    gather_rows,
+    hard_bounds,
+    qp_inputs,
+    rechoose,
+    verify_twist,
+)
 from loadshare.safety.backup import COARSE_SAMPLES, MAX_SAMPLES, MAX_STEPS, brake_once
 from loadshare.safety.bounds import FACE_BONUS
 from loadshare.safety.limits import (
@@ -154,9 +160,9 @@ class _Seen:
 @dataclass
 class _Rows:
     """The bounds of the points near the bodies at one call and the rows of the chosen ones
-    (``kernels.gather_rows``): ``A u ≤ b``, the last two rows on the yaw rate."""
+    (``gather_rows``): ``A u ≤ b``, the last two rows on the yaw rate."""
 
-    state: FloatArray  # (11, M, 4) candidates and budgets (planes kernels.N_X … OWED_R)
+    state: FloatArray  # (11, M, 4) candidates and budgets (planes _filter_kernels.N_X … OWED_R)
     allowed: NDArray[np.bool_]  # (M, 4) bounds that may certify their point this step
     k: NDArray[np.intp]  # (M,) the chosen bound of every point
     A: FloatArray  # (L + 2, 3)
@@ -199,7 +205,7 @@ class SafetyFilter:
         self.bodies = (self._footprint, *extra_bodies)
         self._radii = [math.hypot(*b.center_xy_m) + math.hypot(*b.half_extents_m) for b in self.bodies]
         self._radius = max(self._radii)
-        # The compiled loops' view of the bodies (kernels.BODY_* columns) and, for each body moved
+        # The compiled loops' view of the bodies (_filter_kernels.BODY_* columns) and, for each body moved
         # or turned on the base, the offset and rotation that give the points in its frame. Over a
         # body that is above what it covers (the board), a point closer than half of d_stop came
         # from under it: the rows and the verification keep a point that approaches from outside
@@ -325,7 +331,7 @@ class SafetyFilter:
         lim = self.limits
         has_prev = prev is not None
         (clearance, seen_p, seen_d, offsets, state, allowed, k, A, b,
-         point_of_row) = kernels.gather_rows(
+         point_of_row) = gather_rows(
             pts, local_all, self._bodies_table, float(restrict_m), float(influence_m),
             self.params.d_stop_m, _DECIMATE_ABOVE, _DECIMATION_CELL_M,
             _ZERO3 if u_ref is None else u_ref, has_prev, _ZERO3 if prev is None else prev, self._a,
@@ -351,7 +357,7 @@ class SafetyFilter:
         # new rows, it is still optimal (same KKT point) and the re-solve is skipped.
         tau = max(self.params.delay_s, dt_s)
         for _ in range(_RECHOOSE):
-            k_again, changed, any_changed, A2, b2, rows2 = kernels.rechoose(
+            k_again, changed, any_changed, A2, b2, rows2 = rechoose(
                 rows.state, rows.allowed, FACE_BONUS, u, k, self._a, self._alpha, tau,
                 self.params.yaw_budget_fraction, lim.base_speed_mps, lim.base_yaw_rate_radps)
             if not any_changed:
@@ -378,7 +384,7 @@ class SafetyFilter:
         lim = self.limits
         if prev is None:
             return _POLY_ROWS, self._b_speed
-        b = kernels.hard_bounds(_POLY_NORMALS @ prev[:2], prev[2], lim.base_speed_mps * _COS_POLY,
+        b = hard_bounds(_POLY_NORMALS @ prev[:2], prev[2], lim.base_speed_mps * _COS_POLY,
                                 lim.base_accel_mps2 * dt_s * _COS_POLY,
                                 lim.base_yaw_accel_radps2 * dt_s)
         return _HARD_ROWS, b
@@ -398,7 +404,7 @@ class SafetyFilter:
         Winv = self._Winv
         m = A.shape[0]
         has_prev = prev is not None
-        rows, b_all, relaxed, f, upper, infeasible = kernels.qp_inputs(
+        rows, b_all, relaxed, f, upper, infeasible = qp_inputs(
             A, b, b if prev is None else A @ prev, has_prev, A_hard, b_hard, self._W, u_ref,
             self._alpha * dt_s, self._a * dt_s)
         if not infeasible:
@@ -442,7 +448,7 @@ class SafetyFilter:
         reach = (_stopping_distance(math.hypot(u[0], u[1]), decel, hold)
                  + self._radius * _stopping_distance(abs(u[2]), yaw_decel, hold))
         fallback = np.zeros(3) if prev is None else brake_once(prev, dt_s, decel, yaw_decel)
-        out, verified = kernels.verify_twist(
+        out, verified = verify_twist(
             u, fallback, seen.points, seen.distance, seen.offsets, self._bodies_table, threshold,
             threshold + reach + 0.05, float(dt_s), hold, decel, yaw_decel, MAX_STEPS,
             COARSE_SAMPLES, MAX_SAMPLES, _BISECTIONS)
