@@ -12,13 +12,15 @@ import pytest
 
 from loadshare.params import LimitsParams, SafetyParams
 from loadshare.safety._filter_kernels import body_points
-from loadshare.safety.backup import backup_clearance
+from loadshare.safety.backup import backup_clearance, brake_once
 from loadshare.safety.filter import BodyRectangle, SafetyFilter
+from loadshare.safety.limits import limit_base_twist, limited_base_twist
 from loadshare.synthetic import Box2D, cast_rays_2d
 from reference.safety_backup import backup_clearance as reference_backup_clearance
+from reference.safety_backup import brake_once as reference_brake_once
 from reference.safety_filter import BodyRectangle as ReferenceBody
 from reference.safety_filter import SafetyFilter as ReferenceFilter
-from reference.safety_filter import _decimate as reference_decimate
+from reference.safety_filter import decimate as reference_decimate
 
 LASER_XY = np.array([0.393, 0.0])
 
@@ -178,3 +180,21 @@ def test_compiled_decimation_equals_np_unique(seed: int) -> None:
         d = np.array([np.nextafter(level_bound, 0.0), level_bound, np.nextafter(level_bound, 1.0)] * 40)
         x = max(float(d[0]), 1e-9) / 0.2
         assert math.floor(math.log2(x)) + 1 == (0 if x < 1.0 else 1 if x < 2.0 else 2 if x < 4.0 else 3)
+
+
+def test_plain_float_brake_once_and_base_limits_equal_the_numpy_code() -> None:
+    # brake_once in plain floats equals its numpy version (reference/safety_backup.py), and the
+    # filter's limited_base_twist equals limit_base_twist's checked value, to the bit.
+    rng = np.random.default_rng(31)
+    limits = LimitsParams()
+    for _ in range(20000):
+        twist = rng.normal(scale=rng.choice([0.01, 0.5, 2.0]), size=3)
+        if rng.uniform() < 0.1:
+            twist[int(rng.integers(0, 3))] = 0.0
+        prev = rng.normal(scale=rng.choice([0.01, 0.5, 2.0]), size=3)
+        dt = float(rng.choice([0.002, 0.01, 0.05, rng.uniform(0.0, 0.1)]))
+        decel, yaw_decel = rng.uniform(0.1, 3.0), rng.uniform(0.1, 4.0)
+        np.testing.assert_array_equal(brake_once(twist, dt, decel, yaw_decel),
+                                      reference_brake_once(twist, dt, decel, yaw_decel))
+        np.testing.assert_array_equal(limited_base_twist(twist, prev, dt, limits),
+                                      limit_base_twist(twist, prev, dt, limits).value)

@@ -16,11 +16,10 @@ from numpy.typing import ArrayLike, NDArray
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray, StatusCode
 from loadshare.params import LimitsParams, SafetyParams
-from loadshare.safety.backup import brake_once
 from loadshare.safety.bounds import BudgetRows, Candidates, stopping_distance
 from loadshare.safety.limits import base_speed_scale, controlled_stop_twist, limit_base_twist
 from loadshare.safety.qp import project_onto_polyhedron
-from reference.safety_backup import backup_clearance
+from reference.safety_backup import backup_clearance, brake_once
 
 SafetyState = Literal["ok", "slowing", "stopped"]
 
@@ -43,7 +42,7 @@ _STATE_CODES: dict[str, StatusCode] = {
 }
 
 
-def _decimate(pts: FloatArray, distance: FloatArray) -> NDArray[np.intp] | None:
+def decimate(pts: FloatArray, distance: FloatArray) -> NDArray[np.intp] | None:
     """Indices of one point per grid cell, cells growing with the clearance; None: keep all.
 
     A dense scan puts a point every 2–5 mm near the robot, and rows from points a few millimetres
@@ -123,10 +122,10 @@ class _BodyPoints:
     distance: FloatArray  # (N,) signed clearance [m]
 
     def restrict(self, distance_m: float) -> None:
-        """Keep only the points closer than ``distance_m``, decimated (see :func:`_decimate`)."""
+        """Keep only the points closer than ``distance_m``, decimated (see :func:`decimate`)."""
         near = self.distance < distance_m
         self.points, self.local, self.distance = self.points[near], self.local[near], self.distance[near]
-        keep = _decimate(self.points, self.distance)
+        keep = decimate(self.points, self.distance)
         if keep is not None:
             self.points, self.local, self.distance = self.points[keep], self.local[keep], self.distance[keep]
 
