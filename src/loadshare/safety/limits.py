@@ -44,8 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from loadshare.arrays import all_finite
-from loadshare.arrays import finite_vector as _vec
+from loadshare.arrays import all_finite, finite_vector
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray
 from loadshare.params import IKParams, LimitsParams
@@ -77,7 +76,7 @@ def _floats(name: str, value: ArrayLike, length: int) -> tuple[FloatArray, list[
         elements: list[float] = value.tolist()
         if all(map(math.isfinite, elements)):
             return value, elements
-    out = _vec(name, value, length)
+    out = finite_vector(name, value, length)
     return out, out.tolist()
 
 
@@ -150,6 +149,20 @@ def limit_base_twist(twist_base: ArrayLike, twist_prev: ArrayLike, dt_s: float,
 def _limit_base(u: Sequence[float], prev: Sequence[float], dt: float,
                 limits: LimitsParams) -> LimitedVector:
     """:func:`limit_base_twist` of checked floats (``dt`` ≥ 0)."""
+    value, s_v, s_a, s_p = _limit_base_floats(u, prev, dt, limits)
+    return LimitedVector(np.array(value), s_v, s_a, s_p < 1.0)
+
+
+def limited_base_twist(twist_base: FloatArray, twist_prev: FloatArray, dt_s: float,
+                       limits: LimitsParams) -> FloatArray:
+    """``limit_base_twist(...).value`` of two finite float64 (3,) vectors and ``dt_s`` ≥ 0, without
+    the checks and the :class:`LimitedVector` (the safety filter's hot path)."""
+    return np.array(_limit_base_floats(twist_base.tolist(), twist_prev.tolist(), dt_s, limits)[0])
+
+
+def _limit_base_floats(u: Sequence[float], prev: Sequence[float], dt: float, limits: LimitsParams
+                       ) -> tuple[list[float], float, float, float]:
+    """(limited twist, speed scale, acceleration scale, final speed scale) in plain floats."""
     vx, vy, wz = u
     px, py, pz = prev
     s_v = base_speed_scale(u, limits)
@@ -157,7 +170,7 @@ def _limit_base(u: Sequence[float], prev: Sequence[float], dt: float,
     s_a = base_accel_scale(change, dt, limits)
     u2 = (px + s_a * change[0], py + s_a * change[1], pz + s_a * change[2])
     s_p = base_speed_scale(u2, limits)
-    return LimitedVector(np.array([s_p * u2[0], s_p * u2[1], s_p * u2[2]]), s_v, s_a, s_p < 1.0)
+    return [s_p * u2[0], s_p * u2[1], s_p * u2[2]], s_v, s_a, s_p
 
 
 def controlled_stop_twist(twist_prev: ArrayLike, dt_s: float, limits: LimitsParams) -> FloatArray:
@@ -399,7 +412,7 @@ class CommandLimiter:
         """Set the previous command (default: at rest)."""
         self._twist = [0.0] * 3 if twist_base is None else _floats("twist_base", twist_base, 3)[1]
         self._qdot = (np.zeros(6) if joint_velocities is None
-                      else _vec("joint_velocities", joint_velocities, 6).copy())
+                      else finite_vector("joint_velocities", joint_velocities, 6).copy())
 
     def limit(self, twist_base: ArrayLike, joint_velocities: ArrayLike, q_arm: ArrayLike, dt_s: float,
               J_tool: ArrayLike | None = None) -> LimitedCommand:
