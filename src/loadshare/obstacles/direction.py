@@ -104,30 +104,36 @@ class DirectionProposal:
         self.params = params
         hx, hy = footprint_half_extents_m
         self._corners_base = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]], dtype=np.float64)
+        self._corners_list: list[list[float]] = self._corners_base.tolist()
         self.board_length_m = float(board_length_m)
+        w = 0.5 * self.params.board_width_m
+        self._board_local = np.array(
+            [[0.0, w], [self.board_length_m, w], [self.board_length_m, -w], [0.0, -w]])
         self.reset()
 
     def reset(self) -> None:
         """Forget the pull direction, the chosen side and the timers."""
-        self._u = np.zeros(2)
+        # the filtered pull direction (odom), the base's last position and the tangential force
+        # (odom) as Python floats: per step the proposal is scalar arithmetic on 2-vectors
+        self._ux = self._uy = 0.0
         self._side = 0
         self._engaged = False
         self._lost_s = 0.0
         self._idle_s = 0.0
         self._no_side_s = 0.0
         self._blocked = False
-        self._tangential_odom = np.zeros(2)
-        self._last_xy: FloatArray | None = None
+        self._tx = self._ty = 0.0
+        self._last_xy: tuple[float, float] | None = None
         self._speed_along: float | None = None  # unknown until two poses were seen
 
-    def _outline_base(self, board_pose_base: FloatArray | None) -> FloatArray:
+    def _outline_base(self, board_pose_base: FloatArray | None) -> list[list[float]]:
+        """The base's corners, then the board's when included: (x, y) in ``base_link`` [m]."""
         if not (self.params.include_board and board_pose_base is not None):
-            return self._corners_base
+            return self._corners_list
         c, s = math.cos(board_pose_base[2]), math.sin(board_pose_base[2])
-        w = 0.5 * self.params.board_width_m
-        local = np.array([[0.0, w], [self.board_length_m, w], [self.board_length_m, -w], [0.0, -w]])
-        board = board_pose_base[:2] + local @ np.array([[c, s], [-s, c]])
-        return np.vstack([self._corners_base, board])
+        # (the product in numpy: BLAS rounds it, with fused multiply-adds, as it always did)
+        board = board_pose_base[:2] + self._board_local @ np.array([[c, s], [-s, c]])
+        return self._corners_list + board.tolist()
 
     def update(self, pose_odom: ArrayLike, wrench_ext_base: ArrayLike, points_odom: ArrayLike, dt_s: float,
                board_pose_base: ArrayLike | None = None) -> DirectionResult:
@@ -145,19 +151,26 @@ class DirectionProposal:
         """
         pose = np.asarray(pose_odom, dtype=np.float64)
         wrench = np.asarray(wrench_ext_base, dtype=np.float64).ravel()
-        if pose.shape != (3,) or wrench.size < 2 or not (np.all(np.isfinite(pose)) and np.all(np.isfinite(wrench))):
+        if pose.shape != (3,) or wrench.size < 2:
+            raise InputError("pose_odom (3,) and wrench_ext_base (6,): must be finite")
+        x, y, yaw = pose.tolist()
+        w0, w1 = wrench[:2].tolist()
+        # a finite sum has finite terms (one reduction); an infinite one may be an overflow
+        if not math.isfinite(x + y + yaw + float(wrench.sum())) and not (
+                np.all(np.isfinite(pose)) and np.all(np.isfinite(wrench))):
             raise InputError("pose_odom (3,) and wrench_ext_base (6,): must be finite")
         bp = None if board_pose_base is None else np.asarray(board_pose_base, dtype=np.float64)
         p = self.params
         dt = min(max(float(dt_s), 0.0), 0.1) if math.isfinite(dt_s) else 0.0
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        pull = self._track_pull(np.array([c * wrench[0] - s * wrench[1], s * wrench[0] + c * wrench[1]]), dt)
-        u_norm = float(np.hypot(self._u[0], self._u[1]))
-        self._track_speed(pose, u_norm, dt)
+        c, s = math.cos(yaw), math.sin(yaw)
+        pull = self._track_pull(c * w0 - s * w1, s * w0 + c * w1, dt)
+        ux, uy = self._ux, self._uy
+        u_norm = float(np.hypot(ux, uy))
+        self._track_speed(x, y, u_norm, dt)
         ahead, angle, t_left, t_right = math.inf, math.nan, 0.0, 0.0
         if p.direction_enabled and u_norm > 1e-6 and (pull >= p.min_pull_n or self._engaged):
-            ahead, angle, t_left, t_right = self._geometry(pose, self._u / u_norm,
-                                                           np.asarray(points_odom, dtype=np.float64), bp)
+            ahead, angle, t_left, t_right = self._geometry(
+                pose, ux / u_norm, uy / u_norm, points_odom, bp)
         self._update_engagement(pull, ahead, angle, t_left == 0.0 or t_right == 0.0, dt)
         if self._engaged:
             self._choose_side(t_left, t_right, dt)
@@ -165,42 +178,46 @@ class DirectionProposal:
             self._no_side_s = 0.0
             self._blocked = False
 
-        target = np.zeros(2)
+        target_x = target_y = 0.0
         to_go = t_left if self._side > 0 else t_right
         if self._engaged and self._side != 0 and not self._blocked and math.isfinite(to_go):
-            v = np.array([-self._u[1], self._u[0]]) / u_norm
-            target = self._side * min(p.tangential_gain * pull, p.tangential_max_n, p.shift_gain_npm * to_go) * v
-        delta = target - self._tangential_odom
+            gain = self._side * min(p.tangential_gain * pull, p.tangential_max_n, p.shift_gain_npm * to_go)
+            target_x, target_y = gain * (-uy / u_norm), gain * (ux / u_norm)
+        dx, dy = target_x - self._tx, target_y - self._ty
         step = p.tangential_rate_nps * dt
-        n = float(np.hypot(delta[0], delta[1]))
-        self._tangential_odom = self._tangential_odom + (delta * (step / n) if n > step else delta)
-        t = self._tangential_odom
-        return DirectionResult(wrench_tangential=np.array([c * t[0] + s * t[1], -s * t[0] + c * t[1], 0.0]),
+        n = float(np.hypot(dx, dy))
+        if n > step:
+            k = step / n
+            dx, dy = dx * k, dy * k
+        tx, ty = self._tx + dx, self._ty + dy
+        self._tx, self._ty = tx, ty
+        return DirectionResult(wrench_tangential=np.array([c * tx + s * ty, -s * tx + c * ty, 0.0]),
                                side=self._side if self._engaged else 0, blocked=self._blocked,
                                engaged=self._engaged, face_angle_rad=angle, obstacle_ahead_m=ahead,
                                shift_left_m=t_left, shift_right_m=t_right)
 
-    def _track_pull(self, f_odom: FloatArray, dt: float) -> float:
+    def _track_pull(self, fx_odom: float, fy_odom: float, dt: float) -> float:
         """Low-pass the pull direction (odom); return the pull's magnitude [N]."""
-        pull = float(np.hypot(f_odom[0], f_odom[1]))
+        pull = float(np.hypot(fx_odom, fy_odom))
         if pull >= self.params.min_pull_n:
-            u_raw = f_odom / pull
-            if not self._u.any():
-                self._u = u_raw
+            rx, ry = fx_odom / pull, fy_odom / pull
+            if self._ux == 0.0 and self._uy == 0.0:
+                self._ux, self._uy = rx, ry
             else:
-                self._u = self._u + (1.0 - math.exp(-dt / self.params.pull_filter_s)) * (u_raw - self._u)
+                k = 1.0 - math.exp(-dt / self.params.pull_filter_s)
+                self._ux, self._uy = self._ux + k * (rx - self._ux), self._uy + k * (ry - self._uy)
         return pull
 
-    def _track_speed(self, pose: FloatArray, u_norm: float, dt: float) -> None:
+    def _track_speed(self, x: float, y: float, u_norm: float, dt: float) -> None:
         """Low-pass the base speed along the pull, from successive poses."""
         if self._last_xy is not None and dt > 0.0 and u_norm > 1e-6:
-            v_along = float((pose[:2] - self._last_xy) @ self._u) / (dt * u_norm)
+            v_along = ((x - self._last_xy[0]) * self._ux + (y - self._last_xy[1]) * self._uy) / (dt * u_norm)
             if self._speed_along is None:
                 self._speed_along = v_along
             else:
                 a = 1.0 - math.exp(-dt / self.params.pull_filter_s)
                 self._speed_along += a * (v_along - self._speed_along)
-        self._last_xy = pose[:2].copy()
+        self._last_xy = (x, y)
 
     def _update_engagement(self, pull: float, ahead: float, angle: float, lane_free: bool, dt: float) -> None:
         """Engage on a face met head-on by a stalled pull; release with hysteresis."""
@@ -240,25 +257,27 @@ class DirectionProposal:
         if self._side not in feasible or shifts[best] + p.switch_margin_m < shifts[self._side]:
             self._side = best
 
-    def _geometry(self, pose: FloatArray, u: FloatArray, pts: FloatArray, board_pose_base: FloatArray | None
-                  ) -> tuple[float, float, float, float]:
-        """Distance ahead, face angle, and the free shifts to the left and right."""
+    def _geometry(self, pose: FloatArray, ux: float, uy: float, points_odom: ArrayLike,
+                  board_pose_base: FloatArray | None) -> tuple[float, float, float, float]:
+        """Distance ahead, face angle, and the free shifts to the left and right (pull (ux, uy))."""
         p = self.params
         # The robot's box in the pull frame. Within _ALIGN_TOLERANCE_RAD of an axis of the pull the
         # box of the aligned robot is used: the robot straightens as it follows, and a few degrees
         # of yaw must not make a passage look closed (the field handles the fine alignment).
-        phi = math.atan2(u[1], u[0]) - pose[2]
+        phi = math.atan2(uy, ux) - float(pose[2])
         snap = phi - (math.pi / 2) * round(phi / (math.pi / 2))
         if abs(snap) < _ALIGN_TOLERANCE_RAD:
             phi -= snap
-        outline = self._outline_base(board_pose_base)
         cp, sp = math.cos(phi), math.sin(phi)
-        oa = outline[:, 0] * cp + outline[:, 1] * sp
-        ob = -outline[:, 0] * sp + outline[:, 1] * cp
-        v = np.array([-u[1], u[0]])
-        a_min, a_max, b_min, b_max = float(oa.min()), float(oa.max()), float(ob.min()), float(ob.max())
-        pts = pts.reshape(-1, 2)
-        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        outline = self._outline_base(board_pose_base)
+        oa = [ox * cp + oy * sp for ox, oy in outline]
+        ob = [-ox * sp + oy * cp for ox, oy in outline]
+        u = np.array([ux, uy])
+        v = np.array([-uy, ux])
+        a_min, a_max, b_min, b_max = min(oa), max(oa), min(ob), max(ob)
+        pts = np.asarray(points_odom, dtype=np.float64).reshape(-1, 2)
+        if not math.isfinite(float(pts.sum())):  # (a finite sum: every point is finite)
+            pts = pts[np.all(np.isfinite(pts), axis=1)]
         rel = pts - pose[:2]
         a, b = rel @ u, rel @ v
         # A compiled loop over the points: those ahead within the box's lane block; the face is the

@@ -91,6 +91,8 @@ def barrier(d_m: FloatArray, params: FieldParams) -> tuple[FloatArray, FloatArra
 
 def _pose3(name: str, value: ArrayLike) -> FloatArray:
     a = np.asarray(value, dtype=np.float64)
+    if a.shape == (3,) and math.isfinite(float(a[0]) + float(a[1]) + float(a[2])):
+        return a  # a finite sum has finite terms (an infinite one may be an overflow: checked below)
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise InputError(f"{name} = {np.asarray(value).tolist()}: must be 3 finite numbers "
                          "(x, y, yaw)")
@@ -122,8 +124,8 @@ class ObstacleField:
         self._base_extra = np.zeros(0)
         self._board_pts = np.zeros((0, 2))
         self._board_extra = np.zeros(0)
-        self._filtered = np.zeros(3)
-        self._output = np.zeros(3)
+        self._filtered = [0.0, 0.0, 0.0]  # (fx, fy, tau_z) low-passed, then rate-limited
+        self._output = [0.0, 0.0, 0.0]
 
     # ------------------------------------------------------------------ per scan
     def update(self, points_odom: ArrayLike, pose_odom: ArrayLike,
@@ -153,16 +155,16 @@ class ObstacleField:
             raise InputError(f"confidence = shape {conf.shape}: must be ({len(pts)},), one per point")
         reach = BLEND_CUTOFF * self.params.influence_m + self.params.select_margin_m
         has_board = False
-        mid = np.zeros(2)
+        mid = (0.0, 0.0)
         r_board = 0.0
         if self.params.include_board and board_pose_base is not None:
             has_board = True
-            bp = _pose3("board_pose_base", board_pose_base)
+            bx, by, byaw = _pose3("board_pose_base", board_pose_base).tolist()
             half = 0.5 * self.board_length_m
-            mid_base = bp[:2] + half * np.array([math.cos(bp[2]), math.sin(bp[2])])
-            c, s = math.cos(pose[2]), math.sin(pose[2])
-            mid = pose[:2] + np.array([c * mid_base[0] - s * mid_base[1],
-                                       s * mid_base[0] + c * mid_base[1]])
+            mx, my = bx + half * math.cos(byaw), by + half * math.sin(byaw)
+            x, y, yaw = pose.tolist()
+            c, s = math.cos(yaw), math.sin(yaw)
+            mid = (x + (c * mx - s * my), y + (s * mx + c * my))
             r_board = math.hypot(half, 0.5 * self.params.board_width_m) + reach
         # a compiled loop over the points: finite ones, within either circle, with their fade
         (self._points, self._base_pts, self._base_extra, self._board_pts,
@@ -190,7 +192,7 @@ class ObstacleField:
         bfx = bfy = cb = sb = lever_x = lever_y = 0.0
         if with_board:
             assert board_pose_base is not None
-            bx, by, byaw = (float(v) for v in board_pose_base)
+            bx, by, byaw = board_pose_base.tolist()
             cb, sb = math.cos(pose[2] + byaw), math.sin(pose[2] + byaw)
             bfx, bfy = pose[0] + c * bx - s * by, pose[1] + s * bx + c * by
             lever_x, lever_y = -s * bx - c * by, c * bx - s * by
@@ -245,15 +247,18 @@ class ObstacleField:
         bp = None if board_pose_base is None else _pose3("board_pose_base", board_pose_base)
         u, grad, clear_base, clear_board, n = self._evaluate(pose, bp)
         c, s = math.cos(pose[2]), math.sin(pose[2])
-        raw = np.array([-(c * grad[0] + s * grad[1]), -(-s * grad[0] + c * grad[1]), -grad[2]])
+        g0, g1, g2 = grad.tolist()
+        raw = [-(c * g0 + s * g1), -(-s * g0 + c * g1), -g2]
         p = self.params
         dt = min(max(float(dt_s), 0.0), 0.1) if math.isfinite(dt_s) else 0.0
         alpha = 1.0 if p.lowpass_cutoff_hz <= 0.0 else 1.0 - math.exp(-2.0 * math.pi * p.lowpass_cutoff_hz * dt)
-        self._filtered = self._filtered + alpha * (raw - self._filtered)
-        rates = np.array([p.rate_limit_force_nps, p.rate_limit_force_nps, p.rate_limit_torque_nmps])
-        step = np.where(rates > 0.0, rates * dt, np.inf)  # a rate limit of 0 disables it
-        self._output = self._output + np.clip(self._filtered - self._output, -step, step)
-        return FieldResult(wrench_obs=self._output.copy(), wrench_raw=raw,
+        rates = (p.rate_limit_force_nps, p.rate_limit_force_nps, p.rate_limit_torque_nmps)
+        filtered, output = self._filtered, self._output
+        for i in range(3):  # per axis: the low-pass, then the rate limit (0 disables it)
+            filtered[i] = filtered[i] + alpha * (raw[i] - filtered[i])
+            step = rates[i] * dt if rates[i] > 0.0 else math.inf
+            output[i] = output[i] + min(max(filtered[i] - output[i], -step), step)
+        return FieldResult(wrench_obs=np.array(output), wrench_raw=np.array(raw),
                            clearance_m=min(clear_base, clear_board), clearance_base_m=clear_base,
                            clearance_board_m=clear_board, potential_j=u, gradient_odom=grad,
                            n_points=n)
