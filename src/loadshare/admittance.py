@@ -167,6 +167,22 @@ class TwoMassAdmittance:
         self._s[6:12] = _vec("twist_ee_rel", state.twist_ee_rel, 6)
         self._s[12:] = _vec("twist_base", state.twist_base, 6)[list(BASE_AXES)]
 
+    def base_twist(self) -> FloatArray:
+        """(3,) a copy of the virtual base twist (vx, vy, wz) [m/s, m/s, rad/s] (``state`` without
+        building the whole state)."""
+        return self._s[12:].copy()
+
+    def set_base_twist(self, twist_base: FloatArray) -> None:
+        """Set the virtual base twist (vx, vy, wz), keeping e and v: ``set_state`` of the state with
+        that base twist (the same check: every state component finite)."""
+        w = np.asarray(twist_base, dtype=np.float64)
+        if w.shape == (3,) and math.isfinite(float(w.sum()) + float(self._s[:12].sum())):
+            self._s[12:] = w
+            return
+        state = self.state  # a non-finite component (or an overflowing sum): the full check
+        state.twist_base[list(BASE_AXES)] = w
+        self.set_state(state)
+
     def back_calculate_base(
         self, twist_executed: ArrayLike, bound_linear_mps: float, bound_yaw_radps: float
     ) -> FloatArray:
