@@ -83,7 +83,7 @@ def finite_vector_or_none(value: object, length: int) -> FloatArray | None:
 def _stamp_faults(
     name: str, stamp_s: object, t_s: float, timeout_s: float, future_tolerance_s: float
 ) -> list[InputFault]:
-    stamp = finite_float(stamp_s)
+    stamp = stamp_s if type(stamp_s) is float and math.isfinite(stamp_s) else finite_float(stamp_s)
     if stamp is None:
         return [
             InputFault(
@@ -245,6 +245,10 @@ def check_inputs(
         ),
     )
     for name, value, vectors, timeout_s, allowed in vector_inputs:
+        if _plainly_valid(name, [getattr(value, f, None) for f, _ in vectors],
+                          [n for _, n in vectors], watchdog, joint_range_rad):
+            faults += _stamp_faults(name, getattr(value, "stamp_s", None), t, timeout_s, tol)
+            continue
         arrays = {f: finite_vector_or_none(getattr(value, f, None), n) for f, n in vectors}
         if any(a is None for a in arrays.values()):
             faults.append(InputFault(StatusCode.INVALID_INPUT, name, allowed))
@@ -272,6 +276,43 @@ def check_inputs(
             scan_faults += _stamp_faults(name, scan.stamp_s, t, watchdog.scan_timeout_s, tol)
         faults += scan_faults
     return faults
+
+
+def _plainly_valid(
+    name: str,
+    values: list[object],
+    lengths: list[int],
+    watchdog: WatchdogParams,
+    joint_range_rad: tuple[FloatArray, FloatArray] | None,
+) -> bool:
+    """Whether an input's vectors are float64 arrays of their lengths, finite and within range.
+
+    The common case in Python floats, without building arrays; False also when unsure (another
+    type, a sum that overflows): then the full checks run and name the fault, if there is one.
+    """
+    rows = []
+    for value, n in zip(values, lengths, strict=True):
+        if type(value) is not np.ndarray or value.dtype != np.float64 or value.shape != (n,):
+            return False
+        row = value.tolist()
+        if not math.isfinite(sum(row)):  # a finite sum has finite terms
+            return False
+        rows.append(row)
+    if name == "odometry":
+        (x, y, yaw), twist = rows
+        bound = watchdog.max_odometry_position_m
+        return (max(abs(v) for v in twist) <= _MAX_SPEED and abs(yaw) <= _MAX_YAW_RAD
+                and max(abs(x), abs(y)) <= bound)
+    if name == "joints":
+        q, qdot = rows
+        if max(abs(v) for v in qdot) > _MAX_SPEED:
+            return False
+        if joint_range_rad is None:
+            return True
+        margin = watchdog.joint_range_margin_rad
+        lower, upper = (b.tolist() for b in joint_range_rad)
+        return all(lo - margin <= v <= hi + margin for v, lo, hi in zip(q, lower, upper, strict=True))
+    return True
 
 
 def _range_fault(
