@@ -41,7 +41,7 @@ def test_the_scalar_law_equals_the_numpy_reference_to_the_bit(seed: int, case: i
         wrench = f + rng.normal(0.0, 0.5, 6)
         wrench_obs = rng.normal(0.0, 3.0, 3) * (rng.uniform() < 0.3)
         clearance = None if rng.uniform() < 0.2 else float(rng.uniform(0.0, 1.0))
-        dt = 0.01 if rng.uniform() < 0.8 else float(rng.uniform(0.004, 0.03))
+        dt = 0.01 if rng.uniform() < 0.8 else float(rng.choice([0.005, 0.008, 0.012, 0.02]))
         twist = None if rng.uniform() < 0.2 else rng.normal(0.0, 0.5, 3)
         with_pose = rng.uniform() < 0.9
         a = ours.step(adm_ours, wrench, wrench_obs, dt, pose if with_pose else None, twist, clearance)

@@ -134,6 +134,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from loadshare._variable_admittance_kernels import axis_integrals, variable_base_step
 from loadshare.admittance import BASE_AXES, AdmittanceResult, TwoMassAdmittance
 from loadshare.arrays import FloatArray
 from loadshare.params import AdmittanceParams, ControllerParams, VariableAdmittanceParams
@@ -186,21 +187,6 @@ def step_integrals(
     ]
     w1, int_w, int_w2 = (np.array([r[k] for r in rows]) for k in range(3))
     return w1, int_w, int_w2
-
-
-def axis_integrals(
-    w0: float, u: float, s: float, mass: float, damping: float, h: float
-) -> tuple[float, float, float]:
-    """:func:`step_integrals` of one axis, in Python floats (the per-step law runs on three)."""
-    a = damping / mass
-    phi = math.exp(-a * h)
-    w_inf = u / (s * damping)
-    delta = w0 - w_inf
-    e1 = -math.expm1(-a * h) / a
-    e2 = -math.expm1(-2.0 * a * h) / (2.0 * a)
-    int_w = w_inf * h + delta * e1
-    int_w2 = w_inf * w_inf * h + 2.0 * w_inf * delta * e1 + delta * delta * e2
-    return w_inf + delta * phi, int_w, int_w2
 
 
 def fall_drive(along_n: float, power_rate_wps: float, p: VariableAdmittanceParams) -> float:
@@ -288,13 +274,6 @@ class VariableAdmittance:
         self._push_scale = np.where(
             self._active, push_d / np.where(self._active, self._d_th, 1.0), 1.0
         )
-        # the same as Python floats, for the per-step arithmetic on the three base axes
-        self._axes = tuple(
-            zip(
-                self._active.tolist(), self._d_th.tolist(), self._m_th.tolist(),
-                self._f_min.tolist(), self._push_scale.tolist(), strict=True,
-            )
-        )
 
     def reset(self) -> None:
         """Thesis damping (λ = 1), the tank at its initial level, the power filter at zero."""
@@ -305,7 +284,7 @@ class VariableAdmittance:
         self._p_rate = 0.0
         self.last_balance = TankStep(0.0, 0.0, 0.0, 0.0)
         self._rail: FloatArray | None = None
-        self._last_scale = [1.0, 1.0, 1.0]
+        self._last_scale = np.ones(3)
         self._window: deque[tuple[float, float]] = deque()  # (h, λ) of the last level_window_s
         self._applied = 1.0
 
@@ -349,7 +328,7 @@ class VariableAdmittance:
     @property
     def damping_base(self) -> FloatArray:
         """(3,) the base damping on x, y, yaw of the last step [N·s/m, N·s/m, N·m·s/rad]."""
-        return self._d_th * np.array(self._last_scale)
+        return self._d_th * self._last_scale
 
     def schedule(
         self,
@@ -459,64 +438,26 @@ class VariableAdmittance:
             f_obs = f_obs + self.rail_wrench(f_ext, w0, np.asarray(pose_odom, dtype=np.float64))
         res = admittance.step(f_ext, f_obs, dt_s)
         h = res.dt_s
-        # per base axis, in Python floats: φ = exp(−h D/M), what the drive added (thesis gains)
-        # and the held drive u it stands for (0 on an undamped axis, which has nothing to scale)
-        axes = self._axes
-        w0s = w0.tolist()
-        thesis = res.twist_base_des.tolist()
-        phi = [math.exp(-h * d / m) if act else 1.0 for act, d, m, _, _ in axes]
-        drive = [w - f * w_0 for w, f, w_0 in zip(thesis, phi, w0s, strict=True)]
-        u = [d * x / (1.0 - f) if act else 0.0
-             for (act, d, _, _, _), x, f in zip(axes, drive, phi, strict=True)]
         v_law = w0 if twist_measured is None else np.asarray(twist_measured, dtype=np.float64)
         lam = self.schedule(f_ext, v_law, h, np.asarray(wrench_obs, dtype=np.float64), clearance_m)
         level = self.smooth(lam, h)
-        s = [f_min + level * (1.0 - f_min) for _, _, _, f_min, _ in axes]
-        if self._rail is not None:  # raised y and yaw damping on the rail (s > 1 only fills the tank)
-            s = [max(x, push) if act else x for (act, _, _, _, push), x in zip(axes, s, strict=True)]
-        balance = self._balance(w0s, u, s, h)
-        if self._tank_j - balance.injection_j + balance.harvest_j < self._p.tank_min_j and any(
-            x < 1.0 for x in s
-        ):
-            # the tank cannot pay for this step: thesis damping at once (the safe direction)
+        # a compiled step on the three base axes: φ = exp(−h D/M), the drive's held input, the
+        # scale, the tank's balance (or the thesis step when the tank cannot pay) and the new twist
+        w1, s, port, harvest, injection, kinetic, refused = variable_base_step(
+            w0, res.twist_base_des, h, self._active, self._d_th, self._m_th, self._f_min,
+            self._push_scale, level, self._rail is not None, self._tank_j, self._p.tank_min_j,
+            self._p.harvest_fraction)
+        balance = TankStep(port, harvest, injection, kinetic)
+        if refused:
             self._lam = self._applied = 1.0
             self._window.clear()
             self._window.append((h, 1.0))
-            s = [1.0, 1.0, 1.0]
-            balance = self._balance(w0s, u, s, h)
         self._tank_j = min(
             self._p.tank_max_j, self._tank_j + balance.harvest_j - balance.injection_j
         )
         self._tank_min_seen_j = min(self._tank_min_seen_j, self._tank_j)
         self._last_scale = s
-        # at s = 1 the constant-gain step itself, to the bit (no rounding of φ w + X)
-        w1 = np.array([
-            f * w_0 + x / sc if act and sc != 1.0 else w
-            for (act, _, _, _, _), f, w_0, x, sc, w in zip(axes, phi, w0s, drive, s, thesis,
-                                                          strict=True)
-        ])
         admittance.set_base_twist(w1)
         self.last_balance = balance
         res.twist_base_des = w1
         return res
-
-    def _balance(self, w0: list[float], u: list[float], s: list[float], h: float) -> TankStep:
-        """The tank's balance of one step, summed over the damped axes in axis order."""
-        rows = []  # per damped axis: port, harvest, injection and kinetic terms
-        for (act, d, m, _, _), w0a, ua, sa in zip(self._axes, w0, u, s, strict=True):
-            if act:
-                w1, int_w, int_w2 = axis_integrals(w0a, ua, sa, m, d, h)
-                rows.append((ua * int_w, d * int_w2, (1.0 / sa - 1.0) * ua * int_w,
-                             0.5 * m * (w1 * w1 - w0a * w0a)))
-        if not rows:
-            return TankStep(0.0, 0.0, 0.0, 0.0)
-        # numpy's sum of up to three terms, (t0 + t1) + t2: sum() from the first term
-        port, harvest, injection, kinetic = (
-            sum((r[k] for r in rows[1:]), rows[0][k]) for k in range(4)
-        )
-        return TankStep(
-            port_j=port,
-            harvest_j=self._p.harvest_fraction * harvest,
-            injection_j=injection,
-            kinetic_j=kinetic,
-        )
