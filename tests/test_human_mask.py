@@ -65,3 +65,26 @@ def test_compiled_keep_mask_equals_the_numpy_expression_it_replaced() -> None:
         r = float(rng.uniform(0.05, 1.5))
         rel = pts - h
         np.testing.assert_array_equal(human_keep_mask(pts, h, r), np.einsum("ij,ij->i", rel, rel) > r * r)
+
+
+def test_the_human_position_equals_the_numpy_reference_to_the_bit() -> None:
+    from loadshare.rotations import matrix_from_rotvec
+    from reference.human_mask import human_position_odom as reference_position
+
+    rng = np.random.default_rng(5)
+    for k in range(2000):
+        pose = rng.normal(0.0, 3.0, 3)
+        T = np.eye(4)
+        T[:3, :3] = matrix_from_rotvec(rng.normal(0.0, 2.0, 3))
+        T[:3, 3] = rng.normal(0.0, 1.0, 3)
+        if k % 50 == 0:
+            T[:2, 0] = 0.0  # the board vertical: no direction along it
+        if k % 97 == 0:
+            T[int(rng.integers(4)), int(rng.integers(4))] = rng.choice([np.nan, np.inf, 1e308])
+        offset = float(rng.uniform(0.0, 0.5))
+        ours, ref = human_position_odom(pose, T, offset), reference_position(pose, T, offset)
+        if ref is None:
+            assert ours is None
+        else:
+            assert ours is not None
+            np.testing.assert_array_equal(ours, ref)

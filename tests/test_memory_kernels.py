@@ -53,6 +53,14 @@ def test_compiled_memory_equals_the_numpy_reference_over_a_drive(seed: int) -> N
         pb, cb = ref.points(0.025 * k + 0.3)
         np.testing.assert_array_equal(pa, pb)
         np.testing.assert_array_equal(ca, cb)
+        if k % 5 == 4:  # much later: some cells are forgotten (issue 16: a compiled loop)
+            late = 0.025 * k + rng.uniform(40.0, 80.0)  # memory_decay_s 20, min confidence 0.05
+            pa, ca = ours.points(late)
+            pb, cb = ref.points(late)
+            np.testing.assert_array_equal(pa, pb)
+            np.testing.assert_array_equal(ca, cb)
+            for name in ("_occ", "_evidence", "_count"):
+                np.testing.assert_array_equal(getattr(ours, name), getattr(ref, name), err_msg=name)
         for _ in range(3):
             twist = rng.uniform(-1.0, 1.0, 3)
             t = 0.025 * k + rng.uniform(0.0, 3.0)

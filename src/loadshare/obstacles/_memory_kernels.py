@@ -238,3 +238,76 @@ def mark_hits(pts: FloatArray, keep: NDArray[np.bool_], res: float, origin: NDAr
         flat_occ[c] = flat_ev[c] > occupied
         flat_t[c] = now
     return k
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def scan_visibility_and_hits(r: FloatArray, range_min: float, range_max: float, half_window: int,
+                             edge_m: float, angles: FloatArray, lx: float, ly: float, lyaw: float,
+                             mark_range: float
+                             ) -> tuple[FloatArray, FloatArray]:  # pragma: no cover (compiled)
+    """``ObstacleMemory.insert_scan``'s beams: what each one sees and the hits it marks.
+
+    A beam is a measurement when finite within [range_min, range_max); its range is smoothed
+    (:func:`smooth_ranges_kernel`, a copy with ``half_window`` ≤ 0). Returns the visibility of each
+    beam (the smoothed range; +Inf for no return, −Inf for NaN, −Inf and out-of-range values) and
+    the hits within ``mark_range`` in ``odom`` (K, 2), from the LIDAR's pose (lx, ly, lyaw).
+    """
+    n = r.size
+    valid = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        valid[i] = math.isfinite(r[i]) and r[i] >= range_min and r[i] < range_max
+    rs = smooth_ranges_kernel(r, valid, half_window, edge_m) if half_window > 0 else r.copy()
+    vis = np.empty(n)
+    n_hit = 0
+    for i in range(n):
+        if valid[i]:
+            vis[i] = rs[i]
+            if rs[i] <= mark_range:
+                n_hit += 1
+        else:
+            vis[i] = math.inf if r[i] == math.inf else -math.inf
+    pts = np.empty((n_hit, 2))
+    q = 0
+    for i in range(n):
+        if valid[i] and rs[i] <= mark_range:
+            a = lyaw + angles[i]
+            pts[q, 0] = lx + rs[i] * math.cos(a)
+            pts[q, 1] = ly + rs[i] * math.sin(a)
+            q += 1
+    return vis, pts
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def remembered_points(occ: NDArray[np.bool_], evidence: FloatArray, count: NDArray[np.int64],
+                      pt: FloatArray, t_hit: FloatArray, t_s: float, decay_s: float,
+                      min_confidence: float
+                      ) -> tuple[FloatArray, FloatArray]:  # pragma: no cover (compiled)
+    """``ObstacleMemory.points``: the occupied cells' points and confidences, in cell order; a cell
+    whose confidence fell below ``min_confidence`` is forgotten (not occupied, no evidence, no hits)."""
+    flat_occ = occ.reshape(-1)
+    flat_ev = evidence.reshape(-1)
+    flat_count = count.reshape(-1)
+    flat_pt = pt.reshape(-1, 2)
+    flat_t = t_hit.reshape(-1)
+    n = 0
+    for c in range(flat_occ.size):
+        if flat_occ[c]:
+            n += 1
+    pts = np.empty((n, 2))
+    conf = np.empty(n)
+    q = 0
+    for c in range(flat_occ.size):
+        if not flat_occ[c]:
+            continue
+        age = max(t_s - flat_t[c], 0.0)
+        k = math.exp(-age / decay_s)
+        if k < min_confidence:
+            flat_occ[c] = False
+            flat_ev[c] = 0.0
+            flat_count[c] = 0
+            continue
+        pts[q, 0] = flat_pt[c, 0]
+        pts[q, 1] = flat_pt[c, 1]
+        conf[q] = k
+        q += 1
+    return pts[:q].copy(), conf[:q].copy()

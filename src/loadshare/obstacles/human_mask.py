@@ -33,13 +33,21 @@ def human_position_odom(pose_odom: ArrayLike, T_base_board_end: ArrayLike | None
         return None
     pose = np.asarray(pose_odom, dtype=np.float64)
     T = np.asarray(T_base_board_end, dtype=np.float64)
-    if pose.shape != (3,) or T.shape != (4, 4) or not (np.all(np.isfinite(pose)) and np.all(np.isfinite(T))):
+    if pose.shape != (3,) or T.shape != (4, 4):
         return None
-    axis = T[:2, 0]
-    n = math.hypot(axis[0], axis[1])
-    p_base = T[:2, 3] + (offset_m * axis / n if n > 1e-9 else 0.0)
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    return np.array([pose[0] + c * p_base[0] - s * p_base[1], pose[1] + s * p_base[0] + c * p_base[1]])
+    x, y, yaw = pose.tolist()
+    # a finite sum has finite terms (an infinite one may be an overflow: then the full check)
+    if not math.isfinite(x + y + yaw + float(T.sum())) and not (
+            np.all(np.isfinite(pose)) and np.all(np.isfinite(T))):
+        return None
+    (ax, _, _, tx), (ay, _, _, ty) = T[:2].tolist()
+    n = math.hypot(ax, ay)
+    if n > 1e-9:
+        px, py = tx + offset_m * ax / n, ty + offset_m * ay / n
+    else:
+        px, py = tx + 0.0, ty + 0.0
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([x + c * px - s * py, y + s * px + c * py])
 
 
 def human_keep_mask(points_odom: ArrayLike, human_xy_odom: ArrayLike | None, radius_m: float) -> NDArray[np.bool_]:

@@ -34,6 +34,8 @@ from loadshare.obstacles._memory_kernels import (
     clear_seen_through,
     mark_hits,
     mark_seen,
+    remembered_points,
+    scan_visibility_and_hits,
     smooth_ranges_kernel,
     sweep_candidates,
     unknown_counts,
@@ -103,6 +105,13 @@ class _Window:
 
     def recenter(self, xy: FloatArray, layers: list[NDArray[np.generic]], fills: list[float]) -> None:
         """Move the window in whole cells once ``xy`` leaves its central half; shift the layers."""
+        x, y = np.asarray(xy, dtype=np.float64).tolist()
+        if math.isfinite(x + y):  # the test in Python ints (floor, then the origin's offset)
+            oi, oj = self.origin.tolist()
+            half, quarter = self.n // 2, self.n // 4
+            if (abs(math.floor(x / self.res) - oi - half) <= quarter
+                    and abs(math.floor(y / self.res) - oj - half) <= quarter):
+                return
         here = np.floor(np.asarray(xy) / self.res).astype(np.int64) - self.origin
         if np.all(np.abs(here - self.n // 2) <= self.n // 4):
             return
@@ -184,17 +193,15 @@ class ObstacleMemory:
         angles = self._beam_angles(r.size, float(scan.angle_min_rad), float(scan.angle_increment_rad))
         lp = _compose(pose, lp_base)
         self._recenter(pose[:2])
-        with np.errstate(invalid="ignore"):
-            valid = np.isfinite(r) & (r >= scan.range_min_m) & (r < scan.range_max_m)
-        rs = smooth_ranges(r, valid, p.beam_window, p.beam_edge_m)
-        # What each beam says about visibility: free up to its range, +Inf (no return) up to any
-        # range, -Inf and NaN nothing.
-        vis = np.where(valid, rs, np.where(np.isposinf(r), np.inf, -np.inf))
+        # A compiled loop over the beams: a measurement is finite within [range_min, range_max),
+        # smoothed (smooth_ranges); what each beam says about visibility: free up to its range, +Inf
+        # (no return) up to any range, -Inf and NaN nothing; the hits within mark_range_m in odom.
+        vis, pts = scan_visibility_and_hits(
+            np.ascontiguousarray(r), float(scan.range_min_m), float(scan.range_max_m),
+            int(p.beam_window), float(p.beam_edge_m), angles, float(lp[0]), float(lp[1]),
+            float(lp[2]), float(p.mark_range_m))
         self._clear_seen_through(lp, vis, scan)
         self._mark_seen(lp, vis, scan, now)
-        hit = valid & (rs <= p.mark_range_m)
-        a = lp[2] + angles[hit]
-        pts = lp[:2] + rs[hit, None] * np.column_stack([np.cos(a), np.sin(a)])
         return self._mark_hits(pts, human_keep_mask(pts, human_xy_odom, p.human_mask_radius_m), now)
 
     def _beam_angles(self, n: int, angle_min: float, inc: float) -> FloatArray:
@@ -246,17 +253,10 @@ class ObstacleMemory:
         Returns:
             (M, 2) points in ``odom`` [m] and (M,) confidences in (0, 1].
         """
-        idx = np.flatnonzero(self._occ)
-        age = np.maximum(t_s - self._t_hit.reshape(-1)[idx], 0.0)
-        conf = np.exp(-age / self.params.memory_decay_s)
-        old = conf < self.params.memory_min_confidence
-        if old.any():
-            gone = idx[old]
-            self._occ.reshape(-1)[gone] = False
-            self._evidence.reshape(-1)[gone] = 0.0
-            self._count.reshape(-1)[gone] = 0
-            idx, conf = idx[~old], conf[~old]
-        return self._pt.reshape(-1, 2)[idx].copy(), conf
+        # a compiled loop over the cells, in their flat order
+        return remembered_points(self._occ, self._evidence, self._count, self._pt, self._t_hit,
+                                 float(t_s), float(self.params.memory_decay_s),
+                                 float(self.params.memory_min_confidence))
 
     def is_never_seen(self, xy_odom: ArrayLike) -> BoolArray:
         """Whether each point (N, 2) has never been inside a LIDAR's seen region (nor an obstacle)."""
@@ -306,15 +306,15 @@ class ObstacleMemory:
     def _swept_fractions(self, pose_odom: ArrayLike, direction_base_xy: ArrayLike,
                          t_s: float) -> tuple[float, float]:
         """(unknown share, never-seen share) of :meth:`unknown_fraction`, from one sweep."""
-        u = np.asarray(direction_base_xy, dtype=np.float64).ravel()[:2]
-        norm = float(np.hypot(u[0], u[1]))
+        ux, uy = np.asarray(direction_base_xy, dtype=np.float64).ravel()[:2].tolist()
+        norm = float(np.hypot(ux, uy))
         depth = self.params.unknown_lookahead_m
         if not (norm > 1e-9 and math.isfinite(norm)) or depth <= 0.0:
             return 0.0, 0.0
         n_steps = max(1, math.ceil(depth / _SWEEP_STEP_M))
         hx, hy = self.half_extents_m
-        cand = sweep_candidates(self._sweep_local, n_steps, float(depth), float(u[0] / norm),
-                                float(u[1] / norm), float(hx), float(hy))
+        cand = sweep_candidates(self._sweep_local, n_steps, float(depth), ux / norm, uy / norm,
+                                float(hx), float(hy))
         if cand.size == 0:
             return 0.0, 0.0
         pose = np.asarray(pose_odom, dtype=np.float64)
@@ -338,7 +338,10 @@ class ObstacleMemory:
             The cap [m/s]; ``max_speed_mps`` when the twist has no planar direction.
         """
         tw = np.asarray(twist_base, dtype=np.float64).ravel()
-        if tw.size < 2 or not np.all(np.isfinite(tw[:2])) or math.hypot(tw[0], tw[1]) < 1e-4:
+        if tw.size < 2:
+            return float(max_speed_mps)
+        vx, vy = tw[:2].tolist()
+        if not (math.isfinite(vx) and math.isfinite(vy)) or math.hypot(vx, vy) < 1e-4:
             return float(max_speed_mps)
         fractions: list[tuple[float, float]] = []  # (unknown, never seen), computed once if needed
 
