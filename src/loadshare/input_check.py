@@ -48,6 +48,8 @@ def finite_float(value: object) -> float | None:
     Booleans, strings, None, complex numbers, NaN, ±Inf and integers beyond the float range (a
     Python int can be larger than 1e308) are all None: the caller turns that into a fault.
     """
+    if type(value) is float:  # the common case, without the abstract-base-class checks
+        return value if math.isfinite(value) else None
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         return None
     try:
