@@ -185,3 +185,20 @@ def select_points(pts: FloatArray, conf: FloatArray, fade: float, cx: float, cy:
             board_extra[c] = extra[i]
             c += 1
     return kept, base, base_extra, board, board_extra
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def field_terms(base_pts: FloatArray, base_extra: FloatArray, board_pts: FloatArray,
+                board_extra: FloatArray, with_board: bool, x: float, y: float, c: float, s: float,
+                hx: float, hy: float, bfx: float, bfy: float, cb: float, sb: float, half: float,
+                half_w: float, lever_x: float, lever_y: float, cut: float, ignore_inside: float,
+                d0: float, f0: float, p: float, tau: float
+                ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, float,
+                           float]:  # pragma: no cover (compiled)
+    """:func:`pair_geometry`, then :func:`blend_terms` of its pairs, in one call: (m, U, U', ∂m/∂d,
+    gradient rows (K, 3), clearance of the base, of the board)."""
+    d, d_eff, g, clear_base, clear_board = pair_geometry(
+        base_pts, base_extra, board_pts, board_extra, with_board, x, y, c, s, hx, hy, bfx, bfy, cb,
+        sb, half, half_w, lever_x, lever_y)
+    m, u, du, dm, gu = blend_terms(d, d_eff, g, cut, ignore_inside, d0, f0, p, tau)
+    return m, u, du, dm, gu, clear_base, clear_board

@@ -40,7 +40,7 @@ from numpy.typing import ArrayLike
 
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray
-from loadshare.obstacles._field_kernels import blend_terms, pair_geometry, select_points
+from loadshare.obstacles._field_kernels import field_terms, select_points
 from loadshare.params import FieldParams
 
 
@@ -180,12 +180,14 @@ class ObstacleField:
         return self._points.copy()
 
     # ------------------------------------------------------------------ the potential
-    def _pairs(self, pose: FloatArray, board_pose_base: FloatArray | None
-               ) -> tuple[FloatArray, FloatArray, FloatArray, float, float]:
-        """Clearances (K,), faded clearances (K,), their pose gradients (K, 3), and the minima.
+    def _evaluate(self, pose: FloatArray, board_pose_base: FloatArray | None
+                  ) -> tuple[float, FloatArray, float, float, int]:
+        """U_total, its pose gradient, the clearances (base, board) and the pairs used.
 
-        The signed distance of :func:`loadshare.footprint.rectangle_sd_local` and its gradient with
-        respect to the base pose, for base and board in one compiled loop over the pairs.
+        One compiled call: per (rectangle, point) pair the signed distance of
+        :func:`loadshare.footprint.rectangle_sd_local` and its gradient with respect to the base
+        pose, for base and board, then the soft-min blend of the used pairs (see the module
+        docstring); the sums stay in numpy (its pairwise sum and BLAS dot products set the rounding).
         """
         with_board = self.params.include_board and board_pose_base is not None and len(self._board_pts) > 0
         c, s = math.cos(pose[2]), math.sin(pose[2])
@@ -197,19 +199,13 @@ class ObstacleField:
             bfx, bfy = pose[0] + c * bx - s * by, pose[1] + s * bx + c * by
             lever_x, lever_y = -s * bx - c * by, c * bx - s * by
         hx, hy = self.half_extents_m
-        return pair_geometry(self._base_pts, self._base_extra, self._board_pts, self._board_extra,
-                             with_board, float(pose[0]), float(pose[1]), c, s, hx, hy, bfx, bfy,
-                             cb, sb, 0.5 * self.board_length_m, 0.5 * self.params.board_width_m,
-                             lever_x, lever_y)
-
-    def _evaluate(self, pose: FloatArray, board_pose_base: FloatArray | None
-                  ) -> tuple[float, FloatArray, float, float, int]:
-        d, d_eff, g, clear_base, clear_board = self._pairs(pose, board_pose_base)
         p = self.params
-        # the soft-min blend of the used pairs (see the module docstring); the sums stay in numpy
-        m, u, du, dm, g = blend_terms(d, d_eff, g, BLEND_CUTOFF * p.influence_m, p.ignore_inside_m,
-                                      p.influence_m, p.contact_force_n, p.barrier_exponent,
-                                      p.temperature_m)
+        m, u, du, dm, g, clear_base, clear_board = field_terms(
+            self._base_pts, self._base_extra, self._board_pts, self._board_extra, with_board,
+            float(pose[0]), float(pose[1]), c, s, hx, hy, bfx, bfy, cb, sb,
+            0.5 * self.board_length_m, 0.5 * p.board_width_m, lever_x, lever_y,
+            BLEND_CUTOFF * p.influence_m, p.ignore_inside_m, p.influence_m, p.contact_force_n,
+            p.barrier_exponent, p.temperature_m)
         if m.size == 0:
             return 0.0, np.zeros(3), clear_base, clear_board, 0
         total = float(m.sum())
