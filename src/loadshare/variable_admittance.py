@@ -127,7 +127,6 @@ so keep the constant gains. ``admittance.variable.enabled: true/false`` forces i
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -135,6 +134,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from loadshare._variable_admittance_kernels import axis_integrals, variable_base_step
 from loadshare.admittance import BASE_AXES, AdmittanceResult, TwoMassAdmittance
 from loadshare.arrays import FloatArray
 from loadshare.params import AdmittanceParams, ControllerParams, VariableAdmittanceParams
@@ -178,15 +178,15 @@ def step_integrals(
     Returns:
         ``(w1, ∫w dt, ∫w² dt)``, each (n,).
     """
-    a = damping / mass
-    phi = np.exp(-a * h)
-    w_inf = u / (s * damping)
-    delta = w0 - w_inf
-    e1 = -np.expm1(-a * h) / a
-    e2 = -np.expm1(-2.0 * a * h) / (2.0 * a)
-    int_w = w_inf * h + delta * e1
-    int_w2 = w_inf * w_inf * h + 2.0 * w_inf * delta * e1 + delta * delta * e2
-    return w_inf + delta * phi, int_w, int_w2
+    rows = [
+        axis_integrals(w0_i, u_i, s_i, m_i, d_i, h)
+        for w0_i, u_i, s_i, m_i, d_i in zip(
+            *(np.asarray(a, dtype=np.float64).tolist() for a in (w0, u, s, mass, damping)),
+            strict=True,
+        )
+    ]
+    w1, int_w, int_w2 = (np.array([r[k] for r in rows]) for k in range(3))
+    return w1, int_w, int_w2
 
 
 def fall_drive(along_n: float, power_rate_wps: float, p: VariableAdmittanceParams) -> float:
@@ -330,9 +330,6 @@ class VariableAdmittance:
         """(3,) the base damping on x, y, yaw of the last step [N·s/m, N·s/m, N·m·s/rad]."""
         return self._d_th * self._last_scale
 
-    def _scale(self, lam: float) -> FloatArray:
-        return self._f_min + lam * (1.0 - self._f_min)
-
     def schedule(
         self,
         wrench_ext: FloatArray,
@@ -434,56 +431,33 @@ class VariableAdmittance:
             The admittance's result with ``twist_base_des`` from the variable base rows; the
             admittance's base state is set to it.
         """
-        w0 = admittance.state.twist_base[list(BASE_AXES)]
+        w0 = admittance.base_twist()  # (vx, vy, wz) of the virtual base before the step
         f_ext = np.asarray(wrench_ext, dtype=np.float64)
         f_obs = np.asarray(wrench_obs, dtype=np.float64)
         if pose_odom is not None:
             f_obs = f_obs + self.rail_wrench(f_ext, w0, np.asarray(pose_odom, dtype=np.float64))
         res = admittance.step(f_ext, f_obs, dt_s)
         h = res.dt_s
-        act = self._active
-        phi = np.where(act, np.exp(-h * self._d_th / np.where(act, self._m_th, 1.0)), 1.0)
-        drive_step = res.twist_base_des - phi * w0  # X: what the drive added (thesis gains)
-        u = np.where(act, self._d_th * drive_step / np.where(act, 1.0 - phi, 1.0), 0.0)
         v_law = w0 if twist_measured is None else np.asarray(twist_measured, dtype=np.float64)
         lam = self.schedule(f_ext, v_law, h, np.asarray(wrench_obs, dtype=np.float64), clearance_m)
-        s = self._scale(self.smooth(lam, h))
-        if (
-            self._rail is not None
-        ):  # raised y and yaw damping on the rail (s > 1 only fills the tank)
-            s = np.where(act, np.maximum(s, self._push_scale), s)
-        balance = self._balance(w0, u, s, h)
-        if self._tank_j - balance.injection_j + balance.harvest_j < self._p.tank_min_j and np.any(
-            s < 1.0
-        ):
-            # the tank cannot pay for this step: thesis damping at once (the safe direction)
+        level = self.smooth(lam, h)
+        # a compiled step on the three base axes: φ = exp(−h D/M), the drive's held input, the
+        # scale, the tank's balance (or the thesis step when the tank cannot pay) and the new twist
+        w1, s, port, harvest, injection, kinetic, refused = variable_base_step(
+            w0, res.twist_base_des, h, self._active, self._d_th, self._m_th, self._f_min,
+            self._push_scale, level, self._rail is not None, self._tank_j, self._p.tank_min_j,
+            self._p.harvest_fraction)
+        balance = TankStep(port, harvest, injection, kinetic)
+        if refused:
             self._lam = self._applied = 1.0
             self._window.clear()
             self._window.append((h, 1.0))
-            s = np.ones(3)
-            balance = self._balance(w0, u, s, h)
         self._tank_j = min(
             self._p.tank_max_j, self._tank_j + balance.harvest_j - balance.injection_j
         )
         self._tank_min_seen_j = min(self._tank_min_seen_j, self._tank_j)
         self._last_scale = s
-        # at s = 1 the constant-gain step itself, to the bit (no rounding of φ w + X)
-        w1 = np.where(act & (s != 1.0), phi * w0 + drive_step / s, res.twist_base_des)
-        after = admittance.state
-        after.twist_base[list(BASE_AXES)] = w1
-        admittance.set_state(after)
+        admittance.set_base_twist(w1)
         self.last_balance = balance
-        return dataclasses.replace(res, twist_base_des=w1)
-
-    def _balance(self, w0: FloatArray, u: FloatArray, s: FloatArray, h: float) -> TankStep:
-        act = self._active
-        if not np.any(act):
-            return TankStep(0.0, 0.0, 0.0, 0.0)
-        w0a, ua, sa, m, d = w0[act], u[act], s[act], self._m_th[act], self._d_th[act]
-        w1, int_w, int_w2 = step_integrals(w0a, ua, sa, m, d, h)
-        return TankStep(
-            port_j=float(np.sum(ua * int_w)),
-            harvest_j=float(self._p.harvest_fraction * np.sum(d * int_w2)),
-            injection_j=float(np.sum((1.0 / sa - 1.0) * ua * int_w)),
-            kinetic_j=float(np.sum(0.5 * m * (w1 * w1 - w0a * w0a))),
-        )
+        res.twist_base_des = w1
+        return res
