@@ -139,9 +139,10 @@ def within(points: FloatArray, local: FloatArray, distance: FloatArray, limit_m:
 # Columns of the body table (one row per rectangle, the footprint first).
 BODY_HX, BODY_HY, BODY_CX, BODY_CY, BODY_YAW, BODY_RADIUS, BODY_REAL_ABOVE, BODY_MOVED = range(8)
 BODY_COLUMNS = 8
-# Planes of the bound state (11, M, 4): the candidates, then what BudgetRows derives from them.
-N_X, N_Y, G, RHO, BUDGET, SIGN_G, ABS_G, NEED_L, NEED_R, OWED_L, OWED_R = range(11)
-STATE_PLANES = 11
+# Planes of the bound state (12, M, 4): the candidates, then what BudgetRows derives from them
+# (ALLOWED: 1.0 where a bound may certify its point this step).
+N_X, N_Y, G, RHO, BUDGET, SIGN_G, ABS_G, NEED_L, NEED_R, OWED_L, OWED_R, ALLOWED = range(12)
+STATE_PLANES = 12
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -159,9 +160,8 @@ def gather_rows(pts: FloatArray, local_all: FloatArray, bodies: FloatArray, rest
                 u_ref: FloatArray, has_prev: bool, prev: FloatArray, decel: float, yaw_decel: float,
                 delay_s: float, dt_s: float, bonus: FloatArray, yaw_share: float, speed_limit: float,
                 yaw_limit: float
-                ) -> tuple[float, FloatArray, FloatArray, NDArray[np.intp], FloatArray,
-                           NDArray[np.bool_], NDArray[np.intp], FloatArray, FloatArray,
-                           NDArray[np.intp]]:  # pragma: no cover (compiled)
+                ) -> tuple[float, FloatArray, NDArray[np.intp], FloatArray, FloatArray,
+                           FloatArray]:  # pragma: no cover (compiled)
     """One call's points and rows: what ``SafetyFilter.filter`` did with numpy glue, body by body.
 
     Per body (row of ``bodies``; its points in its frame are ``local_all[b]`` when it is moved or
@@ -171,9 +171,12 @@ def gather_rows(pts: FloatArray, local_all: FloatArray, bodies: FloatArray, rest
     choice at ``u_ref`` (``choose_bounds``) and its rows (``bound_rows``).
 
     Returns:
-        (clearance, seen points (K, 2), their distances (K,), offsets of each body's seen points
-        (nb + 1,), bound state (11, M, 4), allowed (M, 4), chosen bounds (M,), A, b, point of each
-        linear row); M = 0 when no point is within ``influence_m`` (then the rest is empty).
+        (clearance, seen points (K, 3) as x, y and the clearance to their body, indices
+        (offsets of each body's seen points (nb + 1,), the chosen bound of every point (M,), the
+        point of every linear row (L,), one after the other), bound state (12, M, 4) with the
+        allowed bounds as 1.0 in plane ALLOWED, A, b); M = 0 when no point is within
+        ``influence_m`` (then the state, A and b are empty). Few arrays: returning each costs
+        about a microsecond.
     """
     nb = bodies.shape[0]
     clearance = math.inf
@@ -195,19 +198,16 @@ def gather_rows(pts: FloatArray, local_all: FloatArray, bodies: FloatArray, rest
         near_p.append(Pn)
         near_l.append(Ln)
         m += Pn.shape[0]
-    all_p = np.empty((offsets[nb], 2))
-    all_d = np.empty(offsets[nb])
+    seen = np.empty((offsets[nb], 3))
     for bi in range(nb):
         o = offsets[bi]
         for q in range(seen_d[bi].size):
-            all_p[o + q, 0] = seen_p[bi][q, 0]
-            all_p[o + q, 1] = seen_p[bi][q, 1]
-            all_d[o + q] = seen_d[bi][q]
+            seen[o + q, 0] = seen_p[bi][q, 0]
+            seen[o + q, 1] = seen_p[bi][q, 1]
+            seen[o + q, 2] = seen_d[bi][q]
     state = np.empty((STATE_PLANES, m, 4))
-    allowed = np.zeros((m, 4), dtype=np.bool_)
     if m == 0:
-        return (clearance, all_p, all_d, offsets, state, allowed, np.zeros(0, dtype=np.intp),
-                np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=np.intp))
+        return clearance, seen, offsets, state, np.zeros((0, 3)), np.zeros(0)
     valid = np.zeros((m, 4), dtype=np.bool_)
     row = 0
     for bi in range(nb):
@@ -250,36 +250,58 @@ def gather_rows(pts: FloatArray, local_all: FloatArray, bodies: FloatArray, rest
                                     state[NEED_R], state[N_X], state[N_Y], state[ABS_G],
                                     state[RHO], state[SIGN_G], yaw_share, decel, yaw_decel,
                                     delay_s, speed_limit, yaw_limit)
-    return clearance, all_p, all_d, offsets, state, allowed, k, A, b, point_of_row
+    for i in range(m):
+        for j in range(4):
+            state[ALLOWED, i, j] = 1.0 if allowed[i, j] else 0.0
+    index = np.empty(nb + 1 + m + point_of_row.size, dtype=np.intp)
+    index[:nb + 1] = offsets
+    index[nb + 1:nb + 1 + m] = k
+    index[nb + 1 + m:] = point_of_row
+    return clearance, seen, index, state, A, b
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def rechoose(state: FloatArray, allowed: NDArray[np.bool_], bonus: FloatArray, u: FloatArray,
-             k_prev: NDArray[np.intp], decel: float, yaw_decel: float, delay_s: float,
-             yaw_share: float, speed_limit: float, yaw_limit: float
-             ) -> tuple[NDArray[np.intp], NDArray[np.bool_], bool, FloatArray, FloatArray,
-                        NDArray[np.intp]]:  # pragma: no cover (compiled)
-    """The bounds chosen at the twist ``u``, which changed from ``k_prev``, whether any did, and
-    (when any did) their rows (``BudgetRows.choose`` and ``rows``)."""
+def rechoose(state: FloatArray, bonus: FloatArray, u: FloatArray, k_prev: NDArray[np.intp],
+             decel: float, yaw_decel: float, delay_s: float, yaw_share: float, speed_limit: float,
+             yaw_limit: float
+             ) -> tuple[NDArray[np.intp], bool, FloatArray, FloatArray]:  # pragma: no cover
+    """The bounds chosen at the twist ``u`` (``BudgetRows.choose``) and, when any changed from
+    ``k_prev``, their rows (``rows``).
+
+    Returns:
+        (indices: the chosen bounds (M,), 1 where the choice changed (M,), the point of every
+        linear row (L,), one after the other; whether any changed; A; b).
+    """
+    m = k_prev.size
+    allowed = np.empty((m, 4), dtype=np.bool_)
+    for i in range(m):
+        for j in range(4):
+            allowed[i, j] = state[ALLOWED, i, j] != 0.0
     toward, theta = yaw_terms(u[2], yaw_decel, delay_s)
     k = choose_bounds(state[BUDGET], state[N_X], state[N_Y], state[SIGN_G], state[ABS_G],
                       state[RHO], allowed, bonus, u[0], u[1], toward, theta, decel, delay_s)
-    changed = k != k_prev
-    if not changed.any():
-        return k, changed, False, np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=np.intp)
+    changed = False
+    for i in range(m):
+        changed = changed or k[i] != k_prev[i]
+    if not changed:
+        return k, False, np.zeros((0, 3)), np.zeros(0)
     A, b, point_of_row = bound_rows(k, state[BUDGET], state[OWED_L], state[OWED_R], state[NEED_L],
                                     state[NEED_R], state[N_X], state[N_Y], state[ABS_G],
                                     state[RHO], state[SIGN_G], yaw_share, decel, yaw_decel,
                                     delay_s, speed_limit, yaw_limit)
-    return k, changed, True, A, b, point_of_row
+    index = np.empty(2 * m + point_of_row.size, dtype=np.intp)
+    for i in range(m):
+        index[i] = k[i]
+        index[m + i] = 1 if k[i] != k_prev[i] else 0
+    index[2 * m:] = point_of_row
+    return index, True, A, b
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def qp_inputs(A: FloatArray, b: FloatArray, A_prev: FloatArray, has_prev: bool, A_hard: FloatArray,
               b_hard: FloatArray, W: FloatArray, u_ref: FloatArray, yaw_brake: float,
               linear_brake: float
-              ) -> tuple[FloatArray, FloatArray, bool, FloatArray, FloatArray,
-                         bool]:  # pragma: no cover (compiled)
+              ) -> tuple[FloatArray, FloatArray, bool, bool]:  # pragma: no cover (compiled)
     """daqp's inputs of the filter's weighted projection (``SafetyFilter._solve``).
 
     From ``prev`` (``A_prev = A @ prev``) a row that cannot be met within one step becomes braking
@@ -288,7 +310,8 @@ def qp_inputs(A: FloatArray, b: FloatArray, A_prev: FloatArray, has_prev: bool, 
     ``[b_eff; b_hard]``, then ``daqp_inputs`` of ``(W u_ref, rows, bounds)``.
 
     Returns:
-        (rows, bounds, relaxed: whether some b_eff > b + 1e-12, f, upper, infeasible).
+        (rows, [f (3,) | upper (m + h,) | bounds (m + h,)] one after the other, relaxed: whether
+        some b_eff > b + 1e-12, infeasible).
     """
     m = A.shape[0]
     h = A_hard.shape[0]
@@ -315,7 +338,11 @@ def qp_inputs(A: FloatArray, b: FloatArray, A_prev: FloatArray, has_prev: bool, 
     for j in range(3):
         z[j] = W[j] * u_ref[j]
     f, upper, infeasible = daqp_inputs(z, rows, bounds)
-    return rows, bounds, relaxed, f, upper, infeasible
+    vec = np.empty(3 + 2 * (m + h))
+    vec[:3] = f
+    vec[3:3 + m + h] = upper
+    vec[3 + m + h:] = bounds
+    return rows, vec, relaxed, infeasible
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -339,10 +366,10 @@ def _safe(twist: FloatArray, near_p: FloatArray, near_off: NDArray[np.intp], bod
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def verify_twist(u: FloatArray, fallback: FloatArray, seen_p: FloatArray, seen_d: FloatArray,
-                 seen_off: NDArray[np.intp], bodies: FloatArray, threshold: float, limit_m: float,
-                 dt_s: float, hold_s: float, decel: float, yaw_decel: float, max_steps: int,
-                 coarse_samples: int, max_samples: int, bisections: int
+def verify_twist(u: FloatArray, fallback: FloatArray, seen: FloatArray, seen_off: NDArray[np.intp],
+                 bodies: FloatArray, threshold: float, limit_m: float, dt_s: float, hold_s: float,
+                 decel: float, yaw_decel: float, max_steps: int, coarse_samples: int,
+                 max_samples: int, bisections: int
                  ) -> tuple[FloatArray, bool]:  # pragma: no cover (compiled)
     """``SafetyFilter._verify``: ``u`` if its maneuver keeps ``threshold`` from every seen point
     closer than ``limit_m``, else the largest verified fraction of the way from ``fallback``
@@ -352,17 +379,17 @@ def verify_twist(u: FloatArray, fallback: FloatArray, seen_p: FloatArray, seen_d
     for bi in range(nb):
         n = 0
         for q in range(seen_off[bi], seen_off[bi + 1]):
-            if seen_d[q] < limit_m:
+            if seen[q, 2] < limit_m:
                 n += 1
         near_off[bi + 1] = near_off[bi] + n
     if near_off[nb] == 0:
         return u, True
     near_p = np.empty((near_off[nb], 2))
     r = 0
-    for q in range(seen_d.size):
-        if seen_d[q] < limit_m:
-            near_p[r, 0] = seen_p[q, 0]
-            near_p[r, 1] = seen_p[q, 1]
+    for q in range(seen.shape[0]):
+        if seen[q, 2] < limit_m:
+            near_p[r, 0] = seen[q, 0]
+            near_p[r, 1] = seen[q, 1]
             r += 1
     args = (near_p, near_off, bodies, threshold, dt_s, hold_s, decel, yaw_decel, max_steps,
             coarse_samples, max_samples)

@@ -152,8 +152,8 @@ class _Seen:
     """
 
     clearance: float  # smallest clearance of all points to any body [m] (inf: none)
-    points: FloatArray  # (K, 2) base_link [m], body after body, each restricted and decimated
-    distance: FloatArray  # (K,) signed clearance to its body [m]
+    points: FloatArray  # (K, 3) base_link x, y and signed clearance to its body [m], body after
+    #                     body, each restricted and decimated
     offsets: NDArray[np.intp]  # (bodies + 1,) body b's points are [offsets[b], offsets[b + 1])
 
 
@@ -162,8 +162,7 @@ class _Rows:
     """The bounds of the points near the bodies at one call and the rows of the chosen ones
     (``gather_rows``): ``A u ≤ b``, the last two rows on the yaw rate."""
 
-    state: FloatArray  # (11, M, 4) candidates and budgets (planes _filter_kernels.N_X … OWED_R)
-    allowed: NDArray[np.bool_]  # (M, 4) bounds that may certify their point this step
+    state: FloatArray  # (12, M, 4) candidates, budgets, allowed (planes _filter_kernels.N_X … ALLOWED)
     k: NDArray[np.intp]  # (M,) the chosen bound of every point
     A: FloatArray  # (L + 2, 3)
     b: FloatArray  # (L + 2,)
@@ -330,17 +329,18 @@ class SafetyFilter:
             np.matmul(pts - center, rotation, out=local_all[i])
         lim = self.limits
         has_prev = prev is not None
-        (clearance, seen_p, seen_d, offsets, state, allowed, k, A, b,
-         point_of_row) = gather_rows(
+        clearance, seen_points, index, state, A, b = gather_rows(
             pts, local_all, self._bodies_table, float(restrict_m), float(influence_m),
             self.params.d_stop_m, _DECIMATE_ABOVE, _DECIMATION_CELL_M,
             _ZERO3 if u_ref is None else u_ref, has_prev, _ZERO3 if prev is None else prev, self._a,
             self._alpha, max(self.params.delay_s, dt_s), float(dt_s), FACE_BONUS,
             self.params.yaw_budget_fraction, lim.base_speed_mps, lim.base_yaw_rate_radps)
-        seen = _Seen(clearance, seen_p, seen_d, offsets)
-        if u_ref is None or k.size == 0:
+        nb1 = len(self.bodies) + 1
+        seen = _Seen(clearance, seen_points, index[:nb1])
+        m = state.shape[1]
+        if u_ref is None or m == 0:
             return seen, None
-        return seen, _Rows(state, allowed, k, A, b, point_of_row)
+        return seen, _Rows(state, index[nb1:nb1 + m], A, b, index[nb1 + m:])
 
     def _apply_rows(self, rows: _Rows, u_ref: FloatArray, prev: FloatArray | None,
                     dt_s: float) -> tuple[FloatArray, bool, int]:
@@ -357,11 +357,13 @@ class SafetyFilter:
         # new rows, it is still optimal (same KKT point) and the re-solve is skipped.
         tau = max(self.params.delay_s, dt_s)
         for _ in range(_RECHOOSE):
-            k_again, changed, any_changed, A2, b2, rows2 = rechoose(
-                rows.state, rows.allowed, FACE_BONUS, u, k, self._a, self._alpha, tau,
+            index, any_changed, A2, b2 = rechoose(
+                rows.state, FACE_BONUS, u, k, self._a, self._alpha, tau,
                 self.params.yaw_budget_fraction, lim.base_speed_mps, lim.base_yaw_rate_radps)
             if not any_changed:
                 break
+            m = k.size
+            k_again, changed, rows2 = index[:m], index[m:2 * m], index[2 * m:]
             lin_active = [i for i in active if i < A.shape[0] - 2]
             yaw_active = [i - (A.shape[0] - 2) for i in active if i >= A.shape[0] - 2]
             same = (not changed[point_of_row[lin_active]].any()
@@ -379,6 +381,7 @@ class SafetyFilter:
         else:
             u = limit_base_twist(u, prev, dt_s, lim).value  # raises, as it always did
         return u, feasible, len(active)
+
     def _hard_rows(self, prev: FloatArray | None, dt_s: float) -> tuple[FloatArray, FloatArray]:
         """Speed limits and, from ``prev``, acceleration limits as rows ``A u ≤ b``."""
         lim = self.limits
@@ -404,16 +407,17 @@ class SafetyFilter:
         Winv = self._Winv
         m = A.shape[0]
         has_prev = prev is not None
-        rows, b_all, relaxed, f, upper, infeasible = qp_inputs(
+        rows, vec, relaxed, infeasible = qp_inputs(
             A, b, b if prev is None else A @ prev, has_prev, A_hard, b_hard, self._W, u_ref,
             self._alpha * dt_s, self._a * dt_s)
+        n_all = rows.shape[0]
         if not infeasible:
-            solved, z, lam, _ = solve_prepared(f, rows, upper)
+            solved, z, lam, _ = solve_prepared(vec[:3], rows, vec[3:3 + n_all])
             if solved:
                 u = z * Winv
                 met = not relaxed or bool(np.all(A @ u <= b + 1e-6))
                 return u, met, [int(i) for i in np.flatnonzero(lam[:m] > 0.0)]
-        b_eff = b_all[:m]
+        b_eff = vec[3 + n_all:3 + n_all + m]
         # Least violation: one slack σ ≥ 0 on every obstacle row, weighted heavily.
         A_slack = np.zeros((m + A_hard.shape[0] + 1, 4))
         A_slack[:m, :3] = A * Winv
@@ -449,7 +453,7 @@ class SafetyFilter:
                  + self._radius * _stopping_distance(abs(u[2]), yaw_decel, hold))
         fallback = np.zeros(3) if prev is None else brake_once(prev, dt_s, decel, yaw_decel)
         out, verified = verify_twist(
-            u, fallback, seen.points, seen.distance, seen.offsets, self._bodies_table, threshold,
+            u, fallback, seen.points, seen.offsets, self._bodies_table, threshold,
             threshold + reach + 0.05, float(dt_s), hold, decel, yaw_decel, MAX_STEPS,
             COARSE_SAMPLES, MAX_SAMPLES, _BISECTIONS)
         return out, verified
