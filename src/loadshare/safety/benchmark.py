@@ -57,7 +57,8 @@ def bench_safety_filter(steps_per_scene: int = 300) -> dict[str, float]:
 
     Returns:
         ``safety_filter_us_p50``/``_p99`` over all calls, and ``safety_filter_<scene>_us_p50`` per
-        scene (cruise, wall, turn), ``safety_filter_calls``.
+        scene (cruise, wall, turn), ``safety_filter_calls``. A short untimed run of each scene
+        first loads (or compiles) the numba kernels: the figures are the steady-state cost.
     """
     flt = SafetyFilter(SafetyParams(), LimitsParams())
     scenes = {
@@ -69,6 +70,8 @@ def bench_safety_filter(steps_per_scene: int = 300) -> dict[str, float]:
     }
     out: dict[str, float] = {}
     everything: list[float] = []
+    for twist, boxes in scenes.values():  # warm-up, off the clock
+        _loop(flt, twist, boxes, 10)
     for name, (twist, boxes) in scenes.items():
         s = np.asarray(_loop(flt, twist, boxes, steps_per_scene)) * 1e6
         out[f"safety_filter_{name}_us_p50"] = float(np.percentile(s, 50))
