@@ -139,17 +139,43 @@ def test_reset_forgets_the_first_scans_beam_count(model) -> None:
     assert cmd.status.code == StatusCode.INVALID_INPUT and cmd.status.inputs == ("scan",)
     assert f"expected {n}" in cmd.status.message
     c.reset()
-    inputs = bench.inputs(with_scan=True)
-    other = dataclasses.replace(
-        inputs.scan,
-        ranges_m=np.concatenate([inputs.scan.ranges_m, [np.inf]]),
-        angle_increment_rad=inputs.scan.angle_increment_rad * (n - 1) / n,
-    )
-    cmd = c.step(dataclasses.replace(inputs, scan=other), DT)
-    assert "scan" not in cmd.status.inputs  # a new LIDAR is welcome after a reset
+
+    def wider(inputs: ControllerInputs) -> ControllerInputs:
+        return dataclasses.replace(inputs, scan=dataclasses.replace(
+            inputs.scan,
+            ranges_m=np.concatenate([inputs.scan.ranges_m, [np.inf]]),
+            angle_increment_rad=inputs.scan.angle_increment_rad * (n - 1) / n,
+        ))
+
+    for _ in range(2):  # a new LIDAR is welcome after a reset: two scans agree on n + 1 beams
+        cmd = c.step(wider(bench.inputs(with_scan=True)), DT)
+        assert "scan" not in cmd.status.inputs
     # and from now on n + 1 beams is what is expected
     cmd = c.step(bench.inputs(with_scan=True), DT)
     assert cmd.status.inputs == ("scan",) and f"expected {n + 1}" in cmd.status.message
+
+
+def test_one_wrong_scan_after_a_reset_does_not_lock_out_the_real_ones(model) -> None:
+    """Issue 13 (noticed in session 5): the first scan after a reset set the expected beam count,
+    so a plausible scan with another count (a wrong driver setting for one message) had every
+    real scan refused until the next reset. Now two scans in a row with one count set it."""
+    c, bench = _moving(model)
+    n = bench.inputs(with_scan=True).scan.ranges_m.size
+    c.reset()
+    inputs = bench.inputs(with_scan=True)
+    odd = dataclasses.replace(inputs.scan, ranges_m=inputs.scan.ranges_m[::2].copy(),
+                              angle_increment_rad=2.0 * inputs.scan.angle_increment_rad)
+    cmd = c.step(dataclasses.replace(inputs, scan=odd), DT)
+    assert "scan" not in cmd.status.inputs  # valid on its own: nothing to compare it with yet
+    for _ in range(5):  # the real LIDAR's scans are taken, not refused
+        cmd = c.step(bench.inputs(with_scan=True), DT)
+        assert "scan" not in cmd.status.inputs, cmd.status.message
+    # and after two of them, n beams is expected: the odd scan is now refused
+    inputs = bench.inputs(with_scan=True)
+    cmd = c.step(dataclasses.replace(inputs, scan=dataclasses.replace(
+        inputs.scan, ranges_m=inputs.scan.ranges_m[::2].copy(),
+        angle_increment_rad=2.0 * inputs.scan.angle_increment_rad)), DT)
+    assert cmd.status.inputs == ("scan",) and f"expected {n}" in cmd.status.message
 
 
 # ------------------------------------------------------------------ 6: nothing escapes

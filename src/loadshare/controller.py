@@ -136,7 +136,10 @@ class Controller:
         self._last_scan_stamp_s: float | None = None
         self._last_rear_scan_stamp_s: float | None = None  # None: no rear LIDAR heard from yet
         self._last_t_s: float | None = None
+        # the front scan's beam count, once two scans in a row agreed on it (a scan with another
+        # count is then invalid input); the first count seen waits for the second scan
         self._expected_beams: int | None = None
+        self._beams_seen: int | None = None
         self._last_target: FloatArray | None = None
         self._last_good_q_arm: FloatArray | None = None  # the last valid joint measurement
         self._hold_q_arm: FloatArray | None = None  # what a fault stop holds when joints are bad
@@ -208,6 +211,7 @@ class Controller:
         self._last_rear_scan_stamp_s = None
         self._last_t_s = None
         self._expected_beams = None
+        self._beams_seen = None
         self._last_target = None
         self._hold_q_arm = None
         self._virtual_state_synced = False
@@ -577,7 +581,14 @@ class Controller:
         for name, scan in fresh:
             if name == "scan":
                 self._last_scan_stamp_s = float(scan.stamp_s)
-                self._expected_beams = int(np.asarray(scan.ranges_m).size)
+                if self._expected_beams is None:
+                    # One scan is not an expectation: a plausible but wrong first scan after a
+                    # start or a reset would otherwise have every real scan refused until the
+                    # next reset. Two in a row with one count set it.
+                    beams = int(np.asarray(scan.ranges_m).size)
+                    if beams == self._beams_seen:
+                        self._expected_beams = beams
+                    self._beams_seen = beams
             else:
                 self._last_rear_scan_stamp_s = float(scan.stamp_s)
 
