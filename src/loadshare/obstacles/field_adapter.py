@@ -33,10 +33,26 @@ class FieldModel:
         self._T_grasp_board = context.T_grasp_board
         self._T_grasp_board_end = context.T_grasp_board_end
         self._costmap = CostmapUpdater(p.costmap)  # shown, not read
+        # the update submitted before this cycle, published when the map is first read (or the
+        # next scans are submitted): the field never waits for the map it does not read
+        self._publish_due = False
 
     @property
     def costmap(self) -> Costmap:
-        """The published costmap of the raw scans (for display; the field does not read it)."""
+        """The published costmap of the raw scans (for display; the field does not read it).
+
+        The same map as with the thesis model's timing: the update of the scans submitted before
+        the current cycle (``costmap.map_latency_cycles``), waited for here, on the first read after
+        the cycle started, instead of at the cycle's start. Should its thread have died, the map
+        stays the previous one and the next scans' submission raises inside the control cycle (a
+        fault, as before, one scan later).
+        """
+        if self._publish_due:
+            try:
+                self._costmap.collect()
+                self._publish_due = False
+            except RuntimeError:  # the update thread died: the next submit() raises in the cycle
+                pass
         return self._costmap.costmap
 
     @property
@@ -45,8 +61,8 @@ class FieldModel:
         return self.field.points_odom
 
     def start_cycle(self) -> None:
-        """Publish the costmap of the previous cycle's scans."""
-        self._costmap.collect()
+        """The costmap of the previous cycles' scans becomes due (published on the first read)."""
+        self._publish_due = self._costmap.pending
 
     def _board_pose_base(self, T_base_grasp: FloatArray) -> FloatArray | None:
         if not self._include_board:
@@ -60,7 +76,9 @@ class FieldModel:
         T_base_grasp: FloatArray | None,
     ) -> None:
         """The fused scans go to the field's memory; the partner is masked only with kinematics."""
+        # (the due update is published first, then the one of these scans is started)
         self._costmap.submit([(o.scan, o.laser_pose_odom) for o in scans], pose_odom)
+        self._publish_due = False
         T_board_end = board_pose = None
         if T_base_grasp is not None:  # no kinematics, no human mask (fail-safe)
             T_board_end = T_base_grasp @ self._T_grasp_board_end
@@ -90,6 +108,7 @@ class FieldModel:
     def reset(self) -> None:
         """Forget the costmap, the memory and the field's filters."""
         self._costmap.reset()
+        self._publish_due = False
         self.field.reset()
 
     def close(self) -> None:

@@ -1,0 +1,93 @@
+"""Reference: :mod:`loadshare.obstacles.field_adapter` as it was before the lazy publication of its
+display costmap (issue 16): every cycle starts by waiting for and publishing the previous update.
+Kept to check that the map a reader sees is the same (``tests/test_field_adapter_costmap.py``).
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from loadshare.costmap import Costmap
+from loadshare.costmap.updater import CostmapUpdater
+from loadshare.io_types import FloatArray
+from loadshare.obstacles.field_model import FieldObstacleModel, planar_pose_of
+from loadshare.obstacles.model import ModelContext, ObstacleStep, ScanObservation
+
+
+class FieldModel:
+    """The footprint-aware field, with the board when ``field_model.include_board``.
+
+    Args:
+        context: the controller's parameters and geometry.
+    """
+
+    def __init__(self, context: ModelContext) -> None:
+        p = context.params
+        self.field = FieldObstacleModel(
+            p.field_model, context.half_extents_m, p.robot.board_length_m
+        )
+        self._include_board = p.field_model.include_board
+        self._T_grasp_board = context.T_grasp_board
+        self._T_grasp_board_end = context.T_grasp_board_end
+        self._costmap = CostmapUpdater(p.costmap)  # shown, not read
+
+    @property
+    def costmap(self) -> Costmap:
+        """The published costmap of the raw scans (for display; the field does not read it)."""
+        return self._costmap.costmap
+
+    @property
+    def points_odom(self) -> FloatArray:
+        """(N, 2) [m] the field's remembered points with the partner masked."""
+        return self.field.points_odom
+
+    def start_cycle(self) -> None:
+        """Publish the costmap of the previous cycle's scans."""
+        self._costmap.collect()
+
+    def _board_pose_base(self, T_base_grasp: FloatArray) -> FloatArray | None:
+        if not self._include_board:
+            return None
+        return planar_pose_of(T_base_grasp @ self._T_grasp_board)
+
+    def ingest_scans(
+        self,
+        scans: Sequence[ScanObservation],
+        pose_odom: FloatArray,
+        T_base_grasp: FloatArray | None,
+    ) -> None:
+        """The fused scans go to the field's memory; the partner is masked only with kinematics."""
+        self._costmap.submit([(o.scan, o.laser_pose_odom) for o in scans], pose_odom)
+        T_board_end = board_pose = None
+        if T_base_grasp is not None:  # no kinematics, no human mask (fail-safe)
+            T_board_end = T_base_grasp @ self._T_grasp_board_end
+            board_pose = self._board_pose_base(T_base_grasp)
+        for o in scans:
+            self.field.ingest_scan(o.fused, pose_odom, o.laser_pose_base, T_board_end, board_pose)
+
+    def step(
+        self, pose_odom: FloatArray, wrench_ext: FloatArray, dt_s: float, T_base_grasp: FloatArray
+    ) -> ObstacleStep:
+        """The field's F_obs with the direction proposal's push, the dead end and the clearance."""
+        f = self.field.step(pose_odom, wrench_ext, dt_s, self._board_pose_base(T_base_grasp))
+        return ObstacleStep(f.wrench_obs, f.blocked, f.clearance_m)
+
+    def speed_cap_mps(
+        self, pose_odom: FloatArray, twist_base: FloatArray, t_s: float, max_speed_mps: float
+    ) -> float:
+        """Slow toward never-seen space (the memory's unknown-space cap)."""
+        return self.field.speed_cap_mps(pose_odom, twist_base, t_s, max_speed_mps)
+
+    def yaw_rate_cap_radps(
+        self, pose_odom: FloatArray, yaw_rate_radps: float, t_s: float, max_yaw_rate_radps: float
+    ) -> float:
+        """Turn slowly where a corner of the footprint would sweep never-seen space."""
+        return self.field.yaw_rate_cap_radps(pose_odom, yaw_rate_radps, t_s, max_yaw_rate_radps)
+
+    def reset(self) -> None:
+        """Forget the costmap, the memory and the field's filters."""
+        self._costmap.reset()
+        self.field.reset()
+
+    def close(self) -> None:
+        """Stop the costmap's update thread."""
+        self._costmap.close()
