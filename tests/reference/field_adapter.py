@@ -1,6 +1,6 @@
 """Reference: :mod:`loadshare.obstacles.field_adapter` as it was before the lazy publication of its
 display costmap (issue 16): every cycle starts by waiting for and publishing the previous update.
-Kept to check that the map a reader sees is the same (``tests/test_field_adapter_costmap.py``).
+Kept to check that the map a reader sees is the same (``tests/test_field_adapter.py``).
 """
 from __future__ import annotations
 

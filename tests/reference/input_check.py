@@ -1,5 +1,5 @@
 """Reference: :mod:`loadshare.input_check` as it was before its fast path for plainly valid inputs
-(issue 16). Kept to check the checks against it on seeded random inputs (``tests/test_input_check_fast.py``).
+(issue 16). Kept to check the checks against it on seeded random inputs (``tests/test_input_check.py``).
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Reference: :mod:`loadshare.variable_admittance` as it was before its scalar per-step arithmetic
 (issue 16), numpy on the 3-vectors of the base axes. Kept to check the scalar law against it to the bit
-on seeded random inputs (``tests/test_variable_admittance_fast.py``).
+on seeded random inputs (``tests/test_variable_admittance_kernels.py``).
 """
 from __future__ import annotations
 
