@@ -176,6 +176,36 @@ def test_a_dead_update_thread_is_an_error_not_a_hang() -> None:
     assert time.monotonic() - t0 < 2.0
 
 
+def test_a_collect_after_an_interrupted_one_publishes_instead_of_sleeping_forever() -> None:
+    """A Ctrl-C between the wait taking the thread's ``done`` token and ``collect`` marking the
+    update collected left it pending with no token to come: the run's close then waited forever
+    (found by tests/report/test_report_atomic.py's interrupted run hanging in a full suite run).
+    The thread counts the jobs it finished; a wait whose token is gone returns on that count."""
+    rng = np.random.default_rng(5)
+    updater = CostmapUpdater(CostmapParams())
+    plain = Costmap(CostmapParams())
+    pose = np.zeros(3)
+    scans = [(_random_scan(rng), pose)]
+    updater.submit(scans, pose)
+    plain.update_from_scans(scans, pose)
+    assert updater._thread is not None
+    updater._thread.wait()  # the token taken, as by the interrupted collect; still pending
+    assert updater.pending
+    done = threading.Event()
+    waiter = threading.Thread(target=lambda: (updater.collect(), done.set()), daemon=True)
+    waiter.start()
+    assert done.wait(10.0), "collect slept forever on a token already taken"
+    assert _state(updater.costmap) == _state(plain)
+    for k in range(20):  # no token is left over: each collect still waits for its own update
+        pose = pose + np.array([0.05, 0.0, 0.01])
+        scans = [(_random_scan(rng), pose)]
+        updater.submit(scans, pose)
+        plain.update_from_scans(scans, pose)
+        assert updater.collect()
+        assert _state(updater.costmap) == _state(plain), k
+    updater.close()
+
+
 @pytest.mark.parametrize("value", [2, -1, True, "1"])
 def test_map_latency_cycles_must_be_0_or_1(value: object) -> None:
     with pytest.raises(ParameterError, match=r"map_latency_cycles.*must be 0 or 1"):

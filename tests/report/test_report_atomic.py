@@ -189,7 +189,12 @@ def test_interrupting_a_run_saves_a_complete_recording_of_the_cycles_so_far(tmp_
 
     proc = _start_run(tmp_path)
     proc.send_signal(signal.SIGINT)
-    assert proc.wait() != 0  # the interrupt is re-raised after saving
+    try:  # a hang is a failure, not a stuck suite (it once hung closing the costmap thread)
+        rc = proc.wait(timeout=120.0)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise
+    assert rc != 0  # the interrupt is re-raised after saving
     with np.load(tmp_path / "recording.npz") as z:
         n = len(z["t_s"])
         assert 0 < n < 2000

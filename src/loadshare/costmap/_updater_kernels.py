@@ -85,3 +85,4 @@ def serve(wait, trywait, post, sched_yield, clock_gettime,  # type: ignore[no-un
                    observations, job_f, job_i, res, raytrace_range_m, cell_raytrace_range,
                    sq_obstacle_range, clear_footprint, inflation_radius_m, cell_inflation_radius)
         post(done)
+        control[2] += 1  # jobs done, after the post: a waiter that lost the token reads this

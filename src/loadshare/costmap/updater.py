@@ -137,7 +137,9 @@ class _UpdateThread:
         self._done = self._go + _SEM_BYTES
         if lib.init(self._go, 0, 0) != 0 or lib.init(self._done, 0, 0) != 0:
             raise OSError(ctypes.get_errno(), "sem_init failed")
-        self._control = np.array([RUN, _SPIN_NS], dtype=np.int64)  # command, spin window [ns]
+        # command, spin window [ns], jobs done (the thread counts them after posting ``done``)
+        self._control = np.array([RUN, _SPIN_NS, 0], dtype=np.int64)
+        self._jobs_posted = 0
         self._clock = np.zeros(2, dtype=np.int64)  # struct timespec (tv_sec, tv_nsec)
         self._ranges = np.zeros((n_scans, n_beams), dtype=np.float32)
         self._cos_sin = np.zeros((n_scans, n_beams, 2))
@@ -186,6 +188,7 @@ class _UpdateThread:
         self._job_i[:3] = job.job_i[:3]
         self._job_i[3] = len(scans)
         self._libc.post(self._go)
+        self._jobs_posted += 1
 
     def wait(self) -> None:
         """Until the job started last is done.
@@ -206,6 +209,13 @@ class _UpdateThread:
             deadline = time.time() + _WAIT_SLICE_S
             ts = _Timespec(int(deadline), int((deadline % 1.0) * 1e9))
             if lib.timedwait(self._done, ctypes.byref(ts)) == 0:
+                return
+            if self._control[2] >= self._jobs_posted:
+                # Done, and its token already taken: by a wait that an exception (a Ctrl-C)
+                # interrupted between taking it and returning, leaving the update pending. Without
+                # this the next wait (the run's close) slept forever. A token posted since the
+                # last slice is taken here, so none is left over for the next job.
+                lib.trywait(self._done)
                 return
             if not self._thread.is_alive():
                 raise RuntimeError(
