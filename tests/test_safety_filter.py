@@ -13,7 +13,7 @@ from loadshare.footprint import rectangle_signed_distance
 from loadshare.io_types import StatusCode
 from loadshare.params import LimitsParams, SafetyParams
 from loadshare.safety.backup import backup_clearance, backup_poses, brake_once
-from loadshare.safety.bounds import braking_speed, rectangle_geometry, stopping_distance
+from loadshare.safety.bounds import braking_speed, stopping_distance
 from loadshare.safety.filter import SafetyFilter
 from loadshare.safety.qp import project_onto_polyhedron
 from loadshare.synthetic import Box2D, cast_rays_2d
@@ -321,16 +321,6 @@ def test_projection_handles_many_nearly_parallel_constraints() -> None:
     assert np.all(A @ res.z - b <= 1e-9)
     assert res.z[2] == pytest.approx(0.5, abs=1e-12)
     assert res.z[0] == pytest.approx(0.2 / math.cos(0.01) - 0.3 * math.tan(0.01), abs=2e-3)
-
-
-def test_rectangle_geometry_is_the_footprint_modules_distance_and_gradient() -> None:
-    rng = np.random.default_rng(0)
-    pts = rng.uniform(-1.5, 1.5, size=(5000, 2))
-    ref = rectangle_signed_distance((0.0, 0.0, 0.0), HALF, pts)
-    d, nx, ny = rectangle_geometry(pts, HALF)
-    np.testing.assert_allclose(d, ref.distance_m, rtol=0.0, atol=1e-15)
-    np.testing.assert_allclose(nx, ref.normal_local[:, 0], rtol=0.0, atol=1e-15)
-    np.testing.assert_allclose(ny, ref.normal_local[:, 1], rtol=0.0, atol=1e-15)
 
 
 def test_braking_speed_is_the_inverse_of_the_stopping_distance() -> None:

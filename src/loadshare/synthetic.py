@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from loadshare.footprint import rectangle_distance_local
 from loadshare.io_types import (
     ControllerInputs,
     FloatArray,
@@ -168,11 +169,12 @@ class SyntheticBench:
         corners_w = self.pose_odom[:2] + corners_b @ R.T
         for box in self.boxes:
             lo, hi = box.lo, box.hi
-            d_rect_to_box = np.hypot(*np.maximum(np.maximum(lo - corners_w, corners_w - hi), 0.0).T)
+            # the footprint's corners against the (axis-aligned) box, the box's against the
+            # footprint, each with the one rectangle distance (footprint.py); 0 where they overlap
+            centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+            d_rect_to_box, _ = rectangle_distance_local(corners_w - centre, (half[0], half[1]))
             box_corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
             local = (box_corners - self.pose_odom[:2]) @ R
-            d_box_to_rect = np.hypot(
-                np.maximum(np.abs(local[:, 0]) - hx, 0.0), np.maximum(np.abs(local[:, 1]) - hy, 0.0)
-            )
+            d_box_to_rect, _ = rectangle_distance_local(local, (hx, hy))
             best = min(best, float(d_rect_to_box.min()), float(d_box_to_rect.min()))
-        return float(best)
+        return max(float(best), 0.0)

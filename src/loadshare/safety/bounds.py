@@ -29,7 +29,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from loadshare.footprint import rectangle_distance_local
 from loadshare.io_types import FloatArray
 from loadshare.safety._bounds_kernels import (
     bound_rows,
@@ -67,25 +66,6 @@ def stopping_distance(speed: ArrayLike, decel: float, delay_s: float) -> FloatAr
     return s * delay_s + s * s / (2.0 * decel)
 
 
-def rectangle_geometry(local_xy: FloatArray, half_extents_m: tuple[float, float]
-                       ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Signed distance and outward normal of points given in the rectangle's own frame.
-
-    :func:`loadshare.footprint.rectangle_distance_local` (the one rectangle signed distance), with
-    the normal split into its components.
-
-    Args:
-        local_xy: (N, 2) points in the rectangle's frame [m].
-        half_extents_m: (hx, hy) [m].
-
-    Returns:
-        (distance (N,) [m], normal x (N,), normal y (N,)): the normal is the direction in which the
-        distance grows fastest, in the rectangle's axes.
-    """
-    d, normal = rectangle_distance_local(local_xy, half_extents_m)
-    return d, normal[:, 0], normal[:, 1]
-
-
 @dataclass
 class Candidates:
     """The four clearance bounds (columns) of every point (rows) near one or more rectangles.
@@ -118,7 +98,8 @@ class Candidates:
             radius_m: radius about the base origin of a circle holding the rectangle [m].
             d_stop_m: stop clearance [m].
         """
-        # A compiled loop over the points: column 0 is rectangle_geometry's distance and normal,
+        # A compiled loop over the points: column 0 is the rectangle signed distance and normal
+        # (footprint.rectangle_distance_local),
         # 1 and 2 the x and y face lines, 3 the circle (normal toward the point); g = p × n and
         # ρ = max(n·p, 0) (both 0 for the circle). A bound is valid when ≥ d_stop (within 1e-6);
         # a point already within d_stop keeps its non-negative bounds (budget 0), and the
