@@ -181,6 +181,42 @@ def test_an_interrupt_inside_a_finaliser_still_stops_the_program() -> None:
     assert "Exception ignored" not in proc.stderr
 
 
+def test_an_interrupt_landing_where_numba_boxes_a_result_is_delivered_after_it() -> None:
+    # Compiled code calls numba.core.serialize._numba_unpickle to box each returned array's dtype
+    # and does not pass on an error raised there: a Ctrl-C landing in it was lost (a stress run
+    # interrupted about once in 40 finished every episode and returned 0). The handler re-delivers it.
+    script = textwrap.dedent("""\
+        import signal, sys, time
+        import numba, numpy as np
+        from loadshare import cli_support
+        @numba.njit(cache=False)
+        def boxed(n):
+            return np.zeros(n)
+        frames = []
+        def profile(frame, event, arg):
+            if event == "call" and frame.f_code.co_name == "_numba_unpickle" and not frames:
+                frames.append(frame)
+        boxed(2)
+        sys.setprofile(profile)
+        boxed(3)
+        sys.setprofile(None)
+        assert frames, "no _numba_unpickle call seen"
+        cli_support.install_interrupt_handler()
+        try:
+            cli_support._on_sigint(signal.SIGINT, frames[0])
+            print("deferred")
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < 10.0:
+                pass
+            print("ran on")
+        except KeyboardInterrupt:
+            print("interrupted")
+        """)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120,
+                          check=False)
+    assert proc.stdout.split() == ["deferred", "interrupted"], proc.stderr
+
+
 def test_ctrl_c_during_a_run_exits_130_with_one_line_and_keeps_what_was_recorded(tmp_path: Path) -> None:
     proc = subprocess.Popen([*EXE, "run", "frontal", "--out", str(tmp_path), "-vv"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)

@@ -220,7 +220,18 @@ def numba_cache_missing(package_dir: Path | None = None) -> bool:
     return kernel_modules > 0
 
 
-def _inside_finaliser(frame: FrameType | None) -> bool:
+def _swallowing_frame(frame: FrameType | None) -> bool:
+    """True where a KeyboardInterrupt raised now would be lost instead of ending the program.
+
+    Two places drop it: a finaliser anywhere on the stack (Python prints "Exception ignored" and
+    goes on: llvmlite's ObjectRef.__del__ during a numba compile, say), and numba's
+    ``serialize._numba_unpickle`` at the top, which compiled code calls to box an array's dtype
+    on return and whose error it does not pass on (found by the interrupted-run test: about one
+    Ctrl-C in 40 during a stress run returned 0 after finishing every episode).
+    """
+    if frame is not None and frame.f_code.co_name == "_numba_unpickle" \
+            and frame.f_code.co_filename.endswith(os.path.join("numba", "core", "serialize.py")):
+        return True
     while frame is not None:
         if frame.f_code.co_name == "__del__":
             return True
@@ -229,10 +240,8 @@ def _inside_finaliser(frame: FrameType | None) -> bool:
 
 
 def _on_sigint(signum: int, frame: FrameType | None) -> None:
-    # A KeyboardInterrupt raised inside a finaliser (llvmlite's ObjectRef.__del__ during a numba
-    # compile, say) is swallowed by Python with an "Exception ignored" traceback and the program
-    # goes on. Re-deliver the interrupt a moment later, outside the finaliser, instead.
-    if _inside_finaliser(frame):
+    # Where the interrupt would be swallowed, re-deliver it a moment later instead.
+    if _swallowing_frame(frame):
         timer = threading.Timer(0.02, _thread.interrupt_main)
         timer.daemon = True
         timer.start()
