@@ -11,7 +11,8 @@ It reports, per run:
   (with ``trigger: wrench`` that is transport + one controller cycle + transport; with a timer it
   adds the wait for the next tick, up to a period);
 - rate and jitter: from the cmd_vel inter-arrival times at the subscriber, and the node's own loop
-  statistics from its status topic.
+  statistics from its status topic; its overruns (steps longer than the period) counted within the
+  measuring window (10 s after a 1 s warm-up; issue 16's "10 s run at 500 Hz") and since its start.
 
 Numbers are printed by ``loadshare bench``, never asserted. The calling process imports no rospy.
 """
@@ -33,7 +34,7 @@ from loadshare.ros.master import RosError, RosMaster, start_process, stop_proces
 
 
 def ros_latency(
-    duration_s: float = 4.0,
+    duration_s: float = 10.0,
     *,
     rates_hz: tuple[float, ...] = (100.0, 500.0),
     timeout_s: float = 120.0,
@@ -50,7 +51,9 @@ def ros_latency(
         ``ros_latency_timer_ms_p50``/``_p99``
         (100 Hz timer), and per timer rate R: ``ros_loop_rate_hz_R``, ``ros_loop_jitter_ms_R``
         (std of the cmd_vel period at the subscriber), ``ros_loop_period_max_ms_R``,
-        ``ros_node_step_ms_p99_R``, ``ros_node_overruns_R``.
+        ``ros_node_step_ms_p99_R`` (the node's last 500 cycles), ``ros_node_overruns_R`` and
+        ``ros_node_cycles_R`` (cycles longer than the period, and all cycles, within the measuring
+        window), ``ros_node_overruns_total_R`` (since the node started, its start-up included).
     """
     runs: list[tuple[str, float, str]] = [("wrench", 100.0, "trigger")]
     runs += [("timer", float(r), f"timer_{r:g}") for r in rates_hz]
@@ -76,6 +79,8 @@ def ros_latency(
                 out[f"ros_loop_period_max_ms_{r}"] = res["period_max_ms"]
                 out[f"ros_node_step_ms_p99_{r}"] = res["node"].get("step_ms_p99")
                 out[f"ros_node_overruns_{r}"] = res["node"].get("overruns")
+                out[f"ros_node_cycles_{r}"] = res["node"].get("cycles")
+                out[f"ros_node_overruns_total_{r}"] = res["node"].get("overruns_total")
         finally:
             master.stop()
     return out
@@ -172,7 +177,7 @@ def _driver(node: str, duration_s: float) -> dict[str, Any]:
         time.sleep(0.02)
     probe.drive(drv, lambda: rospy.get_rostime().to_sec(), duration_s)
     res = probe.summary()
-    status = res.pop("status")
+    status, first = res.pop("status"), res.pop("status_first")
     node_stats: dict[str, Any] = {
         key: float(status[key])
         for key in (
@@ -185,6 +190,12 @@ def _driver(node: str, duration_s: float) -> dict[str, Any]:
         )
         if key in status
     }
+    # The node's counters run from its start (its first cycles load the compiled kernels' caches);
+    # what the measuring window saw is the difference of the last and the first status in it.
+    for key in ("overruns", "cycles"):
+        if key in status and key in first:
+            node_stats[f"{key}_total"] = float(status[key])
+            node_stats[key] = float(status[key]) - float(first[key])
     node_stats["code"] = status.get("code", "")
     rospy.signal_shutdown("benchmark done")
     return {**res, "node": node_stats}

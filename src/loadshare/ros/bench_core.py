@@ -44,11 +44,14 @@ class LatencyProbe:
         self.arrivals: list[float] = []
         self.latencies: list[float] = []
         self.node_status: dict[str, str] = {}
+        self.node_status_first: dict[str, str] = {}  # the first status received while measuring
         self._measuring = threading.Event()
+        self._answered = threading.Event()  # a first cmd_vel: the node's loop runs
 
     def on_cmd_vel(self, _msg: Any) -> None:
         """A cmd_vel arrived (subscribe this to the node's cmd_vel)."""
         now = time.perf_counter()
+        self._answered.set()
         with self._lock:
             if self._measuring.is_set():
                 self.arrivals.append(now)
@@ -59,7 +62,10 @@ class LatencyProbe:
         """The node's ``~status`` (kept while measuring: not the stale stops after the end)."""
         with self._lock:
             if self._measuring.is_set():
-                self.node_status.update(status_values(msg))
+                values = status_values(msg)
+                if not self.node_status_first:
+                    self.node_status_first = dict(values)
+                self.node_status.update(values)
 
     def drive(
         self,
@@ -68,13 +74,24 @@ class LatencyProbe:
         duration_s: float,
         warmup_s: float = 1.0,
         period_s: float = 0.01,
+        ready_timeout_s: float = 60.0,
     ) -> None:
         """Play the robot standing still for ``warmup_s + duration_s``, measuring after the warm-up.
+
+        The clock starts at the node's first cmd_vel: a node is connected before its loop runs (it
+        compiles its kernels first, tens of seconds with empty numba caches), and a window opened
+        at the connection measured nothing then.
 
         Args:
             driver: a connected lock-step driver (``acknowledged=False``).
             now_s: the transport's clock [s] (the stamps).
+            ready_timeout_s: how long to wait for that first cmd_vel [s].
+
+        Raises:
+            TimeoutError: no cmd_vel within ``ready_timeout_s``.
         """
+        if not self._answered.wait(ready_timeout_s):
+            raise TimeoutError(f"the node published no cmd_vel within {ready_timeout_s:g} s")
         model = RobotModel()
         q0 = model.nominal_arm_configuration(
             model.equilibrium_grasp_pose_base(ControllerParams().admittance)
@@ -114,7 +131,8 @@ class LatencyProbe:
 
     def summary(self) -> dict[str, Any]:
         """``latency_ms_p50``/``_p99``, ``n_cmd_vel``, ``rate_hz``, ``period_jitter_ms``,
-        ``period_max_ms`` (of the cmd_vel arrivals) and ``status`` (the node's values)."""
+        ``period_max_ms`` (of the cmd_vel arrivals), ``status`` (the node's last values while measuring)
+        and ``status_first`` (its first)."""
         with self._lock:
             periods = np.diff(np.asarray(self.arrivals))
             lat50, lat99 = percentiles_ms(self.latencies)
@@ -126,4 +144,5 @@ class LatencyProbe:
                 "period_jitter_ms": float(1e3 * periods.std()) if periods.size else None,
                 "period_max_ms": float(1e3 * periods.max()) if periods.size else None,
                 "status": dict(self.node_status),
+                "status_first": dict(self.node_status_first),
             }

@@ -52,7 +52,7 @@ from loadshare.ros.control_msgs import follow_joint_trajectory_classes
 from loadshare.ros.convert import converter as convert
 from loadshare.ros.footprint_pub import publish_footprint
 from loadshare.ros.input_slots import InputSlot
-from loadshare.ros.node_core import ControllerCore, CycleCommands, CycleReport, node_setup
+from loadshare.ros.node_core import ControllerCore, CycleCommands, CycleReport, node_setup, warm_up
 from loadshare.ros.param_server import AdmittanceReload, with_server_params
 from loadshare.ros.status import status_to_msg
 
@@ -370,6 +370,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except LoadshareError as exc:
         print(f"loadshare_node: {exc}", file=sys.stderr)
         return 2
+    # Compile (or load) the kernels before the first cycle, as the ROS 2 node does: without it the
+    # first cycles with inputs loaded the numba caches (overruns at start-up) or, in a fresh
+    # install, compiled them for tens of seconds inside one cycle.
+    warm_up(config.controller)
     node = ControllerNode(config, controller)
     node.start()
     rospy.loginfo(
