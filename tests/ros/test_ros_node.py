@@ -156,6 +156,33 @@ def _pull(plant: Plant, force_n: float = PULL_N) -> None:
     plant.bench.wrench_human_grasp = np.array([force_n, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 
+def test_a_lost_sensor_message_is_re_sent_and_used_in_its_own_tick(plant: Plant) -> None:
+    # Issue 13, item 9: a message published before the node's subscriber was connected is lost;
+    # the tick waited for its acknowledgement until the receipt timeout and ticked without it
+    # (``ros_unacknowledged`` 5 under load). The bridge now re-sends what is not acknowledged.
+    # Here the transport loses the first copy of every wrench message.
+    driver = plant.driver
+    driver.receipt_timeout_s = 8.0  # the old bridge gave up after this: 5 unacknowledged
+    sent = driver.send
+    dropped: list[int] = []
+
+    def lossy_send(name: str, msg: object) -> None:
+        stamp = convert.stamp_to_ns(msg.header.stamp) if name == "wrench" else None  # type: ignore[attr-defined]
+        if stamp is not None and stamp not in dropped:
+            dropped.append(stamp)
+            return
+        sent(name, msg)
+
+    driver.send = lossy_send  # type: ignore[method-assign]
+    received0 = int(plant.tick().status["wrench_received"])
+    _pull(plant)
+    replies = plant.run(5)
+    assert len(dropped) == 6 and driver.n_unacknowledged == 0 and driver.n_resent == 6
+    # each tick used its own wrench: one copy of each arrived, in time, and the pull moves the base
+    assert int(replies[-1].status["wrench_received"]) == received0 + 5
+    assert all(r.status["code"] == "ok" for r in replies) and replies[-1].twist_base[0] > 0.0
+
+
 def test_a_silent_ft_sensor_stops_base_and_arm_within_one_cycle_and_fresh_data_resumes(
     plant: Plant,
 ) -> None:

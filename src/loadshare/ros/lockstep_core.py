@@ -53,6 +53,15 @@ if TYPE_CHECKING:
 #: this.
 RECEIPT_TIMEOUT_S = 30.0
 
+#: Wall time after which a tick re-sends the messages the node has not acknowledged yet [s], and
+#: again after each such interval until :data:`RECEIPT_TIMEOUT_S`. A message published before the
+#: node's subscriber was connected is lost (issue 13: under load, the first tick's five messages of
+#: ``frontal`` over ROS, when a rosbag recorder's subscription had already satisfied the driver's
+#: wait for connections); the tick waited 30 s for them and counted them unacknowledged. A
+#: re-sent copy is harmless: it carries the same stamp and reaches the node before that tick's
+#: /clock, so its input slot keeps one of the two.
+RESEND_INTERVAL_S = 1.0
+
 
 def resolve_node_topic(topic: str, node_name: str) -> str:
     """A controller topic as another node sees it (``~status`` → ``/loadshare_node/status``)."""
@@ -109,15 +118,18 @@ class LockstepCore:
         convert: MessageConverter,
         receipt_timeout_s: float = RECEIPT_TIMEOUT_S,
         acknowledged: bool = True,
+        resend_interval_s: float = RESEND_INTERVAL_S,
     ) -> None:
         self.config = config
         self.convert = convert
         self.receipt_timeout_s = float(receipt_timeout_s)
+        self.resend_interval_s = float(resend_interval_s)
         self.acknowledged = acknowledged
-        self._pending: set[tuple[str, int]] = set()
+        self._pending: dict[tuple[str, int], Any] = {}  # key → the message, until acknowledged
         self._given_up: set[tuple[str, int]] = set()
         self.n_unacknowledged = 0  # messages ticked without their acknowledgement
         self.n_late_acknowledged = 0  # of those, acknowledged after all (received, only slow)
+        self.n_resent = 0  # copies re-sent while a tick waited for acknowledgements
         self.joint_names = config.ros.joint_names
         self.expect_velocity = sends_velocity(config.ros.arm_command)
         self.expect_trajectory = sends_positions(config.ros.arm_command)
@@ -184,7 +196,7 @@ class LockstepCore:
             if key in self._given_up:
                 self._given_up.discard(key)
                 self.n_late_acknowledged += 1
-            self._pending.discard(key)
+            self._pending.pop(key, None)
             self._cond.notify_all()
 
     def on_status(self, msg: Any) -> None:
@@ -202,7 +214,7 @@ class LockstepCore:
         """
         if self.acknowledged:
             with self._cond:
-                self._pending.add((name, self.convert.stamp_to_ns(msg.header.stamp)))
+                self._pending[(name, self.convert.stamp_to_ns(msg.header.stamp))] = msg
         self.send(name, msg)
 
     def publish_wrench(self, wrench: WrenchInput, frame: str = "ft_sensor") -> None:
@@ -240,12 +252,23 @@ class LockstepCore:
             caller then keeps the last commands.
         """
         receipts_by = time.monotonic() + self.receipt_timeout_s
+        resend_at = time.monotonic() + self.resend_interval_s
+        while True:
+            with self._cond:
+                while (self._pending and time.monotonic() < min(receipts_by, resend_at)
+                       and not self.is_shutdown()):
+                    self._cond.wait(max(0.0, min(min(receipts_by, resend_at) - time.monotonic(), 0.1)))
+                if not self._pending or time.monotonic() >= receipts_by or self.is_shutdown():
+                    break
+                resend = [(key[0], msg) for key, msg in self._pending.items()]
+            for name, msg in resend:  # outside the lock: the receipts' callbacks need it
+                self.send(name, msg)
+            self.n_resent += len(resend)
+            resend_at = time.monotonic() + self.resend_interval_s
         with self._cond:
-            while self._pending and time.monotonic() < receipts_by and not self.is_shutdown():
-                self._cond.wait(max(0.0, min(receipts_by - time.monotonic(), 0.1)))
             if self._pending:
                 self.n_unacknowledged += len(self._pending)
-                self._given_up |= self._pending
+                self._given_up |= set(self._pending)
                 self._pending.clear()
             self._n_cmd = self._n_vel = self._n_traj = 0
         wall0 = time.perf_counter()

@@ -62,6 +62,7 @@ class LockstepPort(Protocol):
 
     n_unacknowledged: int
     n_late_acknowledged: int
+    n_resent: int
 
     def publish_wrench(self, wrench: WrenchInput) -> None: ...
     def publish_scan(self, scan: ScanInput) -> None: ...
@@ -227,6 +228,7 @@ class SimBridgeCore:
             f"{p}_missed_ticks": self.missed_ticks,
             f"{p}_unacknowledged": port.n_unacknowledged,
             f"{p}_late_acknowledged": port.n_late_acknowledged,
+            f"{p}_resent": port.n_resent,
         }
         metrics = compute_metrics(
             arrays, sc, controller=self.params.obstacle.model, wall_time_s=wall, extra=extra

@@ -17,7 +17,9 @@ the in-process run (LaserScan ranges travel as float32; rounding them changed no
 ``frontal``). Metrics are those of ``loadshare run`` (:func:`loadshare.sim.metrics.compute_metrics`)
 plus ``ros_latency_ms_p50`` and ``_p99`` (wall time from publishing a tick to the cmd_vel's
 arrival), ``ros_missed_ticks`` and ``ros_unacknowledged`` (sensor messages ticked without the node's
-acknowledgement; ``ros_late_acknowledged`` of them were acknowledged later: slow, not lost).
+acknowledgement; ``ros_late_acknowledged`` of them were acknowledged later: slow, not lost) and
+``ros_resent`` (copies re-sent while a tick waited for an acknowledgement: a message lost on the
+way is re-sent every second, so it reaches the node before that tick's /clock).
 
 Run: ``python -m loadshare.ros.sim_node --scenario frontal [--out DIR]``
 (console script ``loadshare_sim_node`` = ``loadshare.ros.sim_node:main``).
