@@ -126,7 +126,13 @@ def test_driver_side_gets_the_in_process_commands_over_ros2_with_matching_qos(
             (sub,) = driver.node.get_subscriptions_info_by_topic(topic)
             assert sub.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
         for topic in (t.cmd_vel, t.arm_velocity, t.arm_trajectory):
+            # DDS discovers an endpoint before its node's name (which comes with the participant's
+            # ros_discovery_info): "_NODE_NAME_UNKNOWN_" until then (a loaded run saw it once).
+            deadline = time.monotonic() + CONNECT_TIMEOUT_S
             infos = driver.node.get_publishers_info_by_topic(topic)
+            while any(i.node_name == "_NODE_NAME_UNKNOWN_" for i in infos) and time.monotonic() < deadline:
+                time.sleep(0.05)
+                infos = driver.node.get_publishers_info_by_topic(topic)
             assert [i.node_name for i in infos] == ["loadshare_node"]
             assert infos[0].qos_profile.reliability == ReliabilityPolicy.RELIABLE
 
