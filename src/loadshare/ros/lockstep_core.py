@@ -254,10 +254,10 @@ class LockstepCore:
         receipts_by = time.monotonic() + self.receipt_timeout_s
         resend_at = time.monotonic() + self.resend_interval_s
         while True:
+            until = min(receipts_by, resend_at)
             with self._cond:
-                while (self._pending and time.monotonic() < min(receipts_by, resend_at)
-                       and not self.is_shutdown()):
-                    self._cond.wait(max(0.0, min(min(receipts_by, resend_at) - time.monotonic(), 0.1)))
+                while self._pending and time.monotonic() < until and not self.is_shutdown():
+                    self._cond.wait(max(0.0, min(until - time.monotonic(), 0.1)))
                 if not self._pending or time.monotonic() >= receipts_by or self.is_shutdown():
                     break
                 resend = [(key[0], msg) for key, msg in self._pending.items()]
