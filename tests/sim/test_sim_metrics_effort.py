@@ -60,6 +60,8 @@ def test_walking_metrics_follow_from_a_known_walk_and_stop() -> None:
     m = compute_metrics(rec, load_scenario("pace_straight"), controller="field", wall_time_s=1.0)
     assert set(METRIC_KEYS) <= set(m)
     assert m["stop_overshoot_m"] == pytest.approx(0.3, abs=0.011)
+    assert m["stop_overshoot_pull_m"] == m["stop_overshoot_m"]  # the partner walked away: a pull
+    assert m["stop_overshoot_push_m"] is None
     assert m["cruise_mean_human_force_n"] == pytest.approx(4.0)
     assert m["cruise_mean_base_speed_mps"] == pytest.approx(1.0)
     assert m["human_work_j"] == pytest.approx(4.0 * 5.0, rel=1e-9)
@@ -82,3 +84,29 @@ def test_time_to_complete_is_when_the_base_enters_the_success_region_for_good() 
     assert m["time_to_complete_s"] == pytest.approx(3.0)
     assert m["max_abs_yaw_rad"] == pytest.approx(0.25)
     assert m["max_lateral_drift_m"] == pytest.approx(0.12)
+
+
+def test_stop_overshoot_is_told_apart_for_pull_and_push_stops() -> None:
+    # The partner walks +x away from the base (a pull) for 5 s at 1 m/s and stops; the base runs on
+    # 0.3 m. After 2 s they walk 3 s back toward the base, which backs up ahead of them (a push),
+    # and stop; the base runs on 0.12 m. Largest: the pull stop's; each kind has its own figure.
+    n = 1200
+    i = np.arange(n)
+    rec = _recording(n)
+    rec["human_intent_speed_mps"][:] = np.where((i < 500) | ((i >= 700) & (i < 1000)), 1.0, 0.0)
+    body_x = np.where(i < 500, 2.3 + i * DT, 7.3)
+    body_x = np.where(i >= 700, 7.3 - (np.minimum(i, 1000) - 700) * DT, body_x)
+    rec["human_body_position_odom"][:, 0] = body_x
+    base_v = np.where(i < 530, 1.0, 0.0) - np.where((i >= 700) & (i < 1012), 1.0, 0.0)
+    rec["base_twist_base"][:, 0] = base_v
+    rec["base_pose_odom"][:, 0] = np.concatenate([[0.0], np.cumsum(base_v[:-1]) * DT])
+    m = compute_metrics(rec, load_scenario("stop_and_go"), controller="field", wall_time_s=1.0)
+    assert m["stop_overshoot_pull_m"] == pytest.approx(0.30, abs=1e-9)
+    assert m["stop_overshoot_push_m"] == pytest.approx(0.12, abs=1e-9)
+    assert m["stop_overshoot_m"] == m["stop_overshoot_pull_m"]
+    # the same run cut before the second stop: only a pull figure (what a run that never gets
+    # back to a push stop reports)
+    cut = {k: v[:900] for k, v in rec.items()}
+    m = compute_metrics(cut, load_scenario("stop_and_go"), controller="field", wall_time_s=1.0)
+    assert m["stop_overshoot_push_m"] is None
+    assert m["stop_overshoot_pull_m"] == pytest.approx(0.30, abs=1e-9)

@@ -32,9 +32,14 @@ Definitions (all from the true simulated state unless named otherwise):
   ``stop_overshoot_m``, at each stop of the leader (their intended speed reaching 0 after walking,
   until they walk again or the run ends), the farthest the base moves on along the partner's last
   walking direction minus the farthest the partner does, the largest over the stops (null without
-  a stop); ``hf_force_index``, the share of the effort force's power (x and y, mean removed) above
-  2 Hz, and ``hf_force_rms_n`` the RMS of that part [N]; ``tank_min_j``, the lowest level of
-  the variable admittance's energy tank (the runner makes it null when the law is off);
+  a stop); ``stop_overshoot_pull_m`` and ``stop_overshoot_push_m`` the same over the stops of one
+  kind: a pull stop has the partner ahead of the base along their walking direction (walking away,
+  the hand spring stretched), a push stop the base ahead (the partner walks toward it, pushing).
+  Compare two controllers stop kind by stop kind: a run that never completes a push stop has
+  no push figure, and its largest overshoot is then a pull stop's; ``hf_force_index``, the share
+  of the effort force's power (x and y, mean removed) above 2 Hz, and ``hf_force_rms_n`` the RMS
+  of that part [N]; ``tank_min_j``, the lowest level of the variable admittance's energy tank
+  (the runner makes it null when the law is off);
   ``max_abs_yaw_rad`` and ``max_lateral_drift_m``, the largest base heading change and distance
   from the start line (start position along the start heading).
 - ``control_step_p50_us``/``_p99_us``: wall time of ``Controller.step``; ``realtime_factor``:
@@ -73,6 +78,8 @@ METRIC_KEYS = (
     "cruise_mean_base_speed_mps",
     "time_to_complete_s",
     "stop_overshoot_m",
+    "stop_overshoot_pull_m",
+    "stop_overshoot_push_m",
     "hf_force_index",
     "hf_force_rms_n",
     "tank_min_j",
@@ -237,11 +244,12 @@ def _wrap(a: NDArray[Any]) -> NDArray[Any]:
     return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def _stop_overshoot(rec: Mapping[str, NDArray[Any]]) -> float | None:
+def _stop_overshoots(rec: Mapping[str, NDArray[Any]]) -> list[tuple[str, float]]:
+    """(kind, overshoot [m]) of each stop of the leader, in order; kind is "pull" or "push"."""
     intent = rec["human_intent_speed_mps"]
     body, base = rec["human_body_position_odom"], rec["base_pose_odom"][:, :2]
     walking = intent > 0.0
-    worst: float | None = None
+    stops: list[tuple[str, float]] = []
     k = 1
     n = intent.size
     while k < n:
@@ -253,13 +261,14 @@ def _stop_overshoot(rec: Mapping[str, NDArray[Any]]) -> float | None:
             d = body[k] - body[back]
             norm = float(np.hypot(d[0], d[1]))
             if norm > 1e-6:
-                u = d / norm
+                u = d / norm  # the partner's last walking direction
+                kind = "pull" if float((body[k] - base[k]) @ u) > 0.0 else "push"
                 robot = float(np.max((base[k:end] - base[k]) @ u))
                 partner = float(np.max((body[k:end] - body[k]) @ u))
-                worst = robot - partner if worst is None else max(worst, robot - partner)
+                stops.append((kind, robot - partner))
             k = end
         k += 1
-    return worst
+    return stops
 
 
 def effort_metrics(
@@ -269,7 +278,8 @@ def effort_metrics(
     t = rec["t_s"]
     n = t.size
     keys = ("human_work_per_m_jpm", "cruise_mean_human_force_n", "cruise_mean_base_speed_mps",
-            "time_to_complete_s", "stop_overshoot_m", "hf_force_index", "hf_force_rms_n",
+            "time_to_complete_s", "stop_overshoot_m", "stop_overshoot_pull_m",
+            "stop_overshoot_push_m", "hf_force_index", "hf_force_rms_n",
             "tank_min_j",
             "max_abs_yaw_rad", "max_lateral_drift_m")
     out: dict[str, Any] = dict.fromkeys(keys)
@@ -287,8 +297,12 @@ def effort_metrics(
         cruise = intent >= 0.99 * float(intent.max())
         out["cruise_mean_human_force_n"] = _f(f_mag[cruise].mean())
         out["cruise_mean_base_speed_mps"] = _f(speed[cruise].mean())
-        overshoot = _stop_overshoot(rec)
-        out["stop_overshoot_m"] = None if overshoot is None else _f(overshoot)
+        stops = _stop_overshoots(rec)
+        for key, kinds in (("stop_overshoot_m", ("pull", "push")),
+                           ("stop_overshoot_pull_m", ("pull",)),
+                           ("stop_overshoot_push_m", ("push",))):
+            of_kind = [overshoot for kind, overshoot in stops if kind in kinds]
+            out[key] = _f(max(of_kind)) if of_kind else None
     region = scenario.success_region
     if region is not None:
         inside = np.asarray(region.contains(pose[:, 0], pose[:, 1]), dtype=bool)
