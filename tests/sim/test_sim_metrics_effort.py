@@ -31,9 +31,15 @@ def _recording(n: int) -> dict[str, np.ndarray]:
     }
 
 
+def _tone(amplitude: float, hz: float, n: int) -> np.ndarray:
+    """A cosine over whole periods of n samples, sampled half a sample off its peak: exact DFT bins,
+    and equal first and last samples (so the end matching of the index takes nothing away)."""
+    t = (np.arange(n) + 0.5) * DT
+    return amplitude * np.cos(2 * np.pi * hz * t)
+
+
 def test_the_high_frequency_index_is_the_share_of_force_power_above_two_hertz() -> None:
-    t = np.arange(2000) * DT  # 20 s: whole periods of every tone below
-    slow, fast = 3.0 * np.sin(2 * np.pi * 0.5 * t), 1.0 * np.sin(2 * np.pi * 5.0 * t)
+    slow, fast = _tone(3.0, 0.5, 2000), _tone(1.0, 5.0, 2000)  # 20 s
     assert hf_force_index((7.0 + slow)[:, None], DT) == pytest.approx(0.0, abs=1e-12)
     assert hf_force_index((7.0 + fast)[:, None], DT) == pytest.approx(1.0, abs=1e-12)
     # powers add: 9/2 below, 1/2 above -> 0.1
@@ -41,6 +47,21 @@ def test_the_high_frequency_index_is_the_share_of_force_power_above_two_hertz() 
     assert hf_force_index(np.full((100, 2), 4.0), DT) is None
     # Parseval: the part above 2 Hz of slow + fast is the 5 Hz tone, RMS 1/√2
     assert hf_force_rms((slow + fast)[:, None], DT) == pytest.approx(1 / np.sqrt(2), rel=1e-9)
+
+
+def test_a_run_that_ends_at_another_force_than_it_began_has_no_high_frequency_from_the_seam() -> None:
+    # A force that ramps by 1.25 N over 20 s under a 0.5 Hz sway: nothing above 2 Hz. Read as one
+    # period of a periodic signal (the DFT's view) the record has a 1.25 N step at its seam, whose
+    # power spreads over every frequency (0.044 N RMS above 2 Hz before the ends were matched).
+    n = 2000
+    ramp = 1.25 * np.arange(n) / (n - 1)
+    force = (ramp + _tone(0.5, 0.5, n))[:, None]
+    assert hf_force_rms(force, DT) == pytest.approx(0.0, abs=1e-12)
+    assert hf_force_index(force, DT) == pytest.approx(0.0, abs=1e-12)
+    assert hf_force_index(ramp[:, None], DT) is None  # a straight line: nothing but the trend
+    # a real 5 Hz ripple on top is measured in full
+    ripple = _tone(0.1, 5.0, n)[:, None]
+    assert hf_force_rms(force + ripple, DT) == pytest.approx(0.1 / np.sqrt(2), rel=1e-9)
 
 
 def test_walking_metrics_follow_from_a_known_walk_and_stop() -> None:

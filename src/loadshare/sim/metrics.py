@@ -37,9 +37,10 @@ Definitions (all from the true simulated state unless named otherwise):
   the hand spring stretched), a push stop the base ahead (the partner walks toward it, pushing).
   Compare two controllers stop kind by stop kind: a run that never completes a push stop has
   no push figure, and its largest overshoot is then a pull stop's; ``hf_force_index``, the share
-  of the effort force's power (x and y, mean removed) above 2 Hz, and ``hf_force_rms_n`` the RMS
-  of that part [N]; ``tank_min_j``, the lowest level of the variable admittance's energy tank
-  (the runner makes it null when the law is off);
+  of the effort force's power (x and y; the line through the run's first and last sample and the
+  mean removed, so that the record's seam is not read as a step) above 2 Hz, and
+  ``hf_force_rms_n`` the RMS of that part [N]; ``tank_min_j``, the lowest level of the variable
+  admittance's energy tank (the runner makes it null when the law is off);
   ``max_abs_yaw_rad`` and ``max_lateral_drift_m``, the largest base heading change and distance
   from the start line (start position along the start heading).
 - ``control_step_p50_us``/``_p99_us``: wall time of ``Controller.step``; ``realtime_factor``:
@@ -201,8 +202,29 @@ def compute_metrics(
 HF_CUTOFF_HZ = 2.0  # [Hz] force power above this counts as oscillation (hf_force_index)
 
 
+def _end_matched(force_xy: NDArray[Any]) -> NDArray[Any] | None:
+    """(N, k) the force with the straight line from its first to its last sample taken out.
+
+    The DFT treats a record as one period of a periodic signal, so a run that ends at another force
+    than it began (a partner still pulling at the end) is read as a step at the seam, and a step's
+    power spreads over every frequency (∝ 1/f²): leakage, not oscillation. A record of T = 19 s
+    whose force ends 1.25 N above its start gets 0.046 N RMS above 2 Hz from the seam alone. With
+    the line through the end points removed the ends meet; the trend it removes lies below
+    1/T, far under the cutoff. None for fewer than 4 samples.
+    """
+    f = np.asarray(force_xy, dtype=float)
+    if f.ndim == 1:
+        f = f[:, None]
+    n = f.shape[0]
+    if n < 4:
+        return None
+    ramp = (np.arange(n, dtype=float) / (n - 1))[:, None]
+    return f - (f[0] + ramp * (f[-1] - f[0]))
+
+
 def hf_force_index(force_xy: NDArray[Any], dt_s: float, cutoff_hz: float = HF_CUTOFF_HZ) -> float | None:
-    """Share of the power of a force signal (mean removed, components summed) above ``cutoff_hz``.
+    """Share of the power of a force signal (ends matched, mean removed, components summed) above
+    ``cutoff_hz``.
 
     Args:
         force_xy: (N, k) force samples at the period ``dt_s`` [N].
@@ -210,29 +232,26 @@ def hf_force_index(force_xy: NDArray[Any], dt_s: float, cutoff_hz: float = HF_CU
         cutoff_hz: [Hz].
 
     Returns:
-        A number in [0, 1], or None for fewer than 4 samples or a constant signal.
+        A number in [0, 1], or None for fewer than 4 samples or a signal that is a straight line.
     """
-    f = np.asarray(force_xy, dtype=float)
-    if f.ndim == 1:
-        f = f[:, None]
-    if f.shape[0] < 4 or dt_s <= 0.0:
+    f = _end_matched(force_xy)
+    if f is None or dt_s <= 0.0:
         return None
     spec = np.abs(np.fft.rfft(f - f.mean(axis=0), axis=0)) ** 2
     freq = np.fft.rfftfreq(f.shape[0], dt_s)
     total = float(spec[1:].sum())
-    if total <= 0.0:
+    if total <= 1e-18 * f.shape[0] ** 2:  # an RMS below about 1e-9 N: nothing left but rounding
         return None
     return float(spec[freq > cutoff_hz].sum() / total)
 
 
 def hf_force_rms(force_xy: NDArray[Any], dt_s: float, cutoff_hz: float = HF_CUTOFF_HZ) -> float:
-    """RMS [N] of the part of a force signal above ``cutoff_hz`` (components summed; Parseval)."""
-    f = np.asarray(force_xy, dtype=float)
-    if f.ndim == 1:
-        f = f[:, None]
-    n = f.shape[0]
-    if n < 4 or dt_s <= 0.0:
+    """RMS [N] of the part of a force signal above ``cutoff_hz`` (ends matched as in
+    :func:`hf_force_index`, components summed; Parseval)."""
+    f = _end_matched(force_xy)
+    if f is None or dt_s <= 0.0:
         return 0.0
+    n = f.shape[0]
     spec = np.fft.rfft(f - f.mean(axis=0), axis=0)
     freq = np.fft.rfftfreq(n, dt_s)
     weight = np.where((freq == 0.0) | ((n % 2 == 0) & (freq == freq[-1])), 1.0, 2.0)
