@@ -133,25 +133,37 @@ def bench_field(n: int = 300) -> dict[str, float]:
     rear_scan = bench.scan()
     bench.pose_odom = np.zeros(3)
     out: dict[str, float] = {}
-    for label, scans in (("one", [(scan, front)]), ("two", [(scan, front), (rear_scan, rear)])):
+    models: dict[str, FieldObstacleModel] = {}
+    # "two": the controller's path, both scans of a cycle in one pass (ingest_scans); "two_per_scan":
+    # one full update per scan (ingest_scan twice), the path before issue 16's one pass, same state
+    for label, scans in (("one", [(scan, front)]), ("two", [(scan, front), (rear_scan, rear)]),
+                         ("two_per_scan", [(scan, front), (rear_scan, rear)])):
         model = FieldObstacleModel(p.field_model, footprint_half_extents(p.costmap.footprint_m), p.robot.board_length_m)
         samples = []
         for k in range(n):
-            t0 = time.perf_counter()
-            for sc, lp in scans:
+            for sc, _ in scans:
                 sc.stamp_s = 0.025 * k
-                model.ingest_scan(sc, np.zeros(3), lp, T_end, board)
+            t0 = time.perf_counter()
+            if label == "two_per_scan":
+                for sc, lp in scans:
+                    model.ingest_scan(sc, np.zeros(3), lp, T_end, board)
+            else:
+                model.ingest_scans(scans, np.zeros(3), T_end, board)
             samples.append(time.perf_counter() - t0)
         p50, p99 = _percentiles_us(samples)
-        key = "field_update_ms_p50" if label == "one" else "field_update_two_lidars_ms_p50"
+        key = {"one": "field_update_ms_p50", "two": "field_update_two_lidars_ms_p50",
+               "two_per_scan": "field_update_two_lidars_per_scan_ms_p50"}[label]
         out[key] = p50 / 1e3
         if label == "one":
             out["field_update_ms_p99"] = p99 / 1e3
+        models[label] = model
+    out["field_update_two_lidars_one_pass_over_per_scan"] = (
+        out["field_update_two_lidars_ms_p50"] / out["field_update_two_lidars_per_scan_ms_p50"])
     q = []
     wrench = np.array([5.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     for _ in range(n):
         t0 = time.perf_counter()
-        model.step(np.zeros(3), wrench, 0.01, board)
+        models["two"].step(np.zeros(3), wrench, 0.01, board)
         q.append(time.perf_counter() - t0)
     out["field_query_us_p50"] = _percentiles_us(q)[0]
     return out

@@ -277,6 +277,36 @@ def scan_visibility_and_hits(r: FloatArray, range_min: float, range_max: float, 
     return vis, pts
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _confidence(t_s: float, t_hit: float, decay_s: float) -> float:  # pragma: no cover (compiled)
+    """A remembered cell's confidence at ``t_s``: exp(−age / decay), the age counted from its last hit."""
+    return math.exp(-max(t_s - t_hit, 0.0) / decay_s)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _forget_cell(flat_occ: NDArray[np.bool_], flat_ev: FloatArray, flat_count: NDArray[np.int64],
+                 c: int) -> None:  # pragma: no cover (compiled)
+    """Forget cell ``c``: not occupied, no evidence, no hits."""
+    flat_occ[c] = False
+    flat_ev[c] = 0.0
+    flat_count[c] = 0
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def forget_decayed(occ: NDArray[np.bool_], evidence: FloatArray, count: NDArray[np.int64],
+                   t_hit: FloatArray, t_s: float, decay_s: float,
+                   min_confidence: float) -> None:  # pragma: no cover (compiled)
+    """What :func:`remembered_points` does to the memory, without gathering the points: a cell
+    whose confidence fell below ``min_confidence`` is forgotten (not occupied, no evidence, no hits)."""
+    flat_occ = occ.reshape(-1)
+    flat_ev = evidence.reshape(-1)
+    flat_count = count.reshape(-1)
+    flat_t = t_hit.reshape(-1)
+    for c in range(flat_occ.size):
+        if flat_occ[c] and _confidence(t_s, flat_t[c], decay_s) < min_confidence:
+            _forget_cell(flat_occ, flat_ev, flat_count, c)
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def remembered_points(occ: NDArray[np.bool_], evidence: FloatArray, count: NDArray[np.int64],
                       pt: FloatArray, t_hit: FloatArray, t_s: float, decay_s: float,
@@ -299,12 +329,9 @@ def remembered_points(occ: NDArray[np.bool_], evidence: FloatArray, count: NDArr
     for c in range(flat_occ.size):
         if not flat_occ[c]:
             continue
-        age = max(t_s - flat_t[c], 0.0)
-        k = math.exp(-age / decay_s)
+        k = _confidence(t_s, flat_t[c], decay_s)
         if k < min_confidence:
-            flat_occ[c] = False
-            flat_ev[c] = 0.0
-            flat_count[c] = 0
+            _forget_cell(flat_occ, flat_ev, flat_count, c)
             continue
         pts[q, 0] = flat_pt[c, 0]
         pts[q, 1] = flat_pt[c, 1]

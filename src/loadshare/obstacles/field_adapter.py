@@ -83,8 +83,9 @@ class FieldModel:
         if T_base_grasp is not None:  # no kinematics, no human mask (fail-safe)
             T_board_end = T_base_grasp @ self._T_grasp_board_end
             board_pose = self._board_pose_base(T_base_grasp)
-        for o in scans:
-            self.field.ingest_scan(o.fused, pose_odom, o.laser_pose_base, T_board_end, board_pose)
+        self.field.ingest_scans(
+            [(o.fused, o.laser_pose_base) for o in scans], pose_odom, T_board_end, board_pose
+        )
 
     def step(
         self, pose_odom: FloatArray, wrench_ext: FloatArray, dt_s: float, T_base_grasp: FloatArray

@@ -1,15 +1,16 @@
 """The ``field`` obstacle model as the controller uses it: memory, human mask, field, direction.
 
-One object per controller. Per scan (front and rear LIDAR alike) :meth:`FieldObstacleModel.ingest_scan`
-fuses the scan into the odom-frame memory with the human masked, and hands the remembered points to
-the field. Per control step :meth:`FieldObstacleModel.step` returns F_obs (fx, fy, tau_z) including
-the direction proposal's tangential push, whether the pull is blocked, and the speed cap toward
-never-seen space. See ``docs/field.md``.
+One object per controller. Per cycle :meth:`FieldObstacleModel.ingest_scans` fuses its scans (front
+and rear LIDAR alike, in order) into the odom-frame memory with the human masked, and hands the
+remembered points to the field once. Per control step :meth:`FieldObstacleModel.step` returns
+F_obs (fx, fy, tau_z) including the direction proposal's tangential push, whether the pull is
+blocked, and the speed cap toward never-seen space. See ``docs/field.md``.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,9 +82,34 @@ class FieldObstacleModel:
                 kinematics: then nothing is masked (fail-safe).
             board_pose_base: (3,) board frame in ``base_link`` or None.
         """
+        self.ingest_scans([(scan, laser_pose_base)], pose_odom, T_base_board_end, board_pose_base)
+
+    def ingest_scans(
+        self,
+        scans: Sequence[tuple[ScanInput, FloatArray]],
+        pose_odom: FloatArray,
+        T_base_board_end: FloatArray | None,
+        board_pose_base: FloatArray | None,
+    ) -> None:
+        """Fuse a cycle's scans, in order, into the memory; refresh the field's point set once.
+
+        The same memory and point set as :meth:`ingest_scan` once per scan: the point set of a
+        scan that is not the last is overwritten before anything reads it, so only the memory's
+        forgetting at its stamp (:meth:`ObstacleMemory.forget`) is done for it (issue 16: the
+        two-LIDAR update without the first scan's point set, field selection and human mask).
+
+        Args:
+            scans: (scan, that LIDAR's (x, y, yaw) in ``base_link``) pairs.
+            pose_odom, T_base_board_end, board_pose_base: as in :meth:`ingest_scan`.
+        """
+        if not scans:
+            return
         human = human_position_odom(pose_odom, T_base_board_end, self.params.human_offset_m)
-        self.memory.insert_scan(scan, pose_odom, laser_pose_base, human)
-        pts, conf = self.memory.points(scan.stamp_s)
+        for k, (scan, laser_pose_base) in enumerate(scans):
+            self.memory.insert_scan(scan, pose_odom, laser_pose_base, human)
+            if k < len(scans) - 1:
+                self.memory.forget(scan.stamp_s)
+        pts, conf = self.memory.points(scans[-1][0].stamp_s)
         keep = human_keep_mask(pts, human, self.params.human_mask_radius_m)
         self._points_odom = pts[keep]
         self.field.update(self._points_odom, pose_odom, conf[keep], board_pose_base)

@@ -32,6 +32,7 @@ from loadshare.errors import InputError
 from loadshare.io_types import FloatArray, ScanInput
 from loadshare.obstacles._memory_kernels import (
     clear_seen_through,
+    forget_decayed,
     mark_hits,
     mark_seen,
     remembered_points,
@@ -245,6 +246,13 @@ class ObstacleMemory:
                              self._count_cap, LOG_ODDS_HIT, LOG_ODDS_MAX, OCCUPIED_LOG_ODDS))
 
     # ------------------------------------------------------------------ queries
+    def forget(self, t_s: float) -> None:
+        """Forget the cells whose confidence has fallen below ``memory_min_confidence`` at ``t_s``:
+        what :meth:`points` does to the memory, without gathering the points (a scan that is not
+        the cycle's last needs no point set, but the next one must find the same memory)."""
+        forget_decayed(self._occ, self._evidence, self._count, self._t_hit, float(t_s),
+                       float(self.params.memory_decay_s), float(self.params.memory_min_confidence))
+
     def points(self, t_s: float) -> tuple[FloatArray, FloatArray]:
         """The remembered obstacle points and their confidence at time ``t_s``.
 
