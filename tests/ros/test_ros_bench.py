@@ -24,3 +24,7 @@ def test_the_node_counters_cover_the_measured_window_and_the_total_keeps_the_sta
     assert 0 <= overruns <= cycles
     assert total >= overruns  # since the node started: the window's and the start-up's
     assert out["ros_latency_ms_p50"] > 0 and out["ros_latency_ms_p99"] >= out["ros_latency_ms_p50"]
+    # the control thread's CPU time within a cycle is part of the cycle's wall time (the two
+    # clocks are read a few microseconds apart: 0.05 ms of slack)
+    cpu, wall = out["ros_node_step_cpu_ms_p50_500"], out["ros_node_step_ms_p50_500"]
+    assert 0 < cpu <= wall + 0.05

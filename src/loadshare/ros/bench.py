@@ -51,7 +51,9 @@ def ros_latency(
         ``ros_latency_timer_ms_p50``/``_p99``
         (100 Hz timer), and per timer rate R: ``ros_loop_rate_hz_R``, ``ros_loop_jitter_ms_R``
         (std of the cmd_vel period at the subscriber), ``ros_loop_period_max_ms_R``,
-        ``ros_node_step_ms_p99_R`` (the node's last 500 cycles), ``ros_node_overruns_R`` and
+        ``ros_node_step_ms_p50_R``/``_p99_R`` (the node's last 500 cycles, wall time) and
+        ``ros_node_step_cpu_ms_p50_R``/``_p99_R`` (the control thread's CPU time over them),
+        ``ros_node_overruns_R`` and
         ``ros_node_cycles_R`` (cycles longer than the period, and all cycles, within the measuring
         window), ``ros_node_overruns_total_R`` (since the node started, its start-up included).
     """
@@ -78,6 +80,9 @@ def ros_latency(
                 out[f"ros_loop_jitter_ms_{r}"] = res["period_jitter_ms"]
                 out[f"ros_loop_period_max_ms_{r}"] = res["period_max_ms"]
                 out[f"ros_node_step_ms_p99_{r}"] = res["node"].get("step_ms_p99")
+                out[f"ros_node_step_cpu_ms_p99_{r}"] = res["node"].get("step_cpu_ms_p99")
+                out[f"ros_node_step_ms_p50_{r}"] = res["node"].get("step_ms_p50")
+                out[f"ros_node_step_cpu_ms_p50_{r}"] = res["node"].get("step_cpu_ms_p50")
                 out[f"ros_node_overruns_{r}"] = res["node"].get("overruns")
                 out[f"ros_node_cycles_{r}"] = res["node"].get("cycles")
                 out[f"ros_node_overruns_total_{r}"] = res["node"].get("overruns_total")
@@ -186,6 +191,8 @@ def _driver(node: str, duration_s: float) -> dict[str, Any]:
             "step_ms_p50",
             "step_ms_p99",
             "step_ms_max",
+            "step_cpu_ms_p50",
+            "step_cpu_ms_p99",
             "overruns",
         )
         if key in status

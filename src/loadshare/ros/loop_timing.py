@@ -1,4 +1,10 @@
-"""Timing of the control loop for the status topic: achieved rate, jitter, step cost, overruns."""
+"""Timing of the control loop for the status topic: achieved rate, jitter, step cost, overruns.
+
+A cycle's wall time and the control thread's CPU time over it (``time.thread_time``) are kept side
+by side: a cycle whose wall time far exceeds its CPU time spent the difference waiting (for a core
+taken by another process, for the GIL held by rospy's receive threads, or in a blocking write), not
+computing.
+"""
 
 from __future__ import annotations
 
@@ -19,24 +25,30 @@ class LoopTiming:
         self.nominal_period_s = float(nominal_period_s)
         self._periods_s: deque[float] = deque(maxlen=window)
         self._steps_s: deque[float] = deque(maxlen=window)
+        self._step_cpu_s: deque[float] = deque(maxlen=window)
         self._last_start_s: float | None = None
         self.cycles = 0
         self.overruns = 0
         self._cached: dict[str, float | int] | None = None
         self._cached_at = 0
 
-    def record(self, start_wall_s: float, step_duration_s: float) -> None:
-        """One cycle that started at ``start_wall_s`` and took ``step_duration_s`` (wall clock)."""
+    def record(self, start_wall_s: float, step_duration_s: float,
+               step_cpu_s: float | None = None) -> None:
+        """One cycle that started at ``start_wall_s`` and took ``step_duration_s`` (wall clock), of
+        which the control thread computed ``step_cpu_s`` (its CPU time; None: not measured)."""
         if self._last_start_s is not None:
             self._periods_s.append(start_wall_s - self._last_start_s)
         self._last_start_s = start_wall_s
         self._steps_s.append(step_duration_s)
+        if step_cpu_s is not None:
+            self._step_cpu_s.append(step_cpu_s)
         self.cycles += 1
         if step_duration_s > self.nominal_period_s:
             self.overruns += 1
 
     def summary(self, every: int = 1) -> dict[str, float | int]:
-        """Achieved rate [Hz], period jitter (std) and max [ms], step p50/p99/max [ms], counters.
+        """Achieved rate [Hz], period jitter (std) and max [ms], step p50/p99/max [ms], the step's
+        CPU time p50/p99 [ms] (``step_cpu_ms_*``), counters.
 
         Args:
             every: recompute the statistics only every ``every`` cycles (the percentiles cost about
@@ -60,4 +72,8 @@ class LoopTiming:
             out["step_ms_p50"] = float(1e3 * np.percentile(s, 50))
             out["step_ms_p99"] = float(1e3 * np.percentile(s, 99))
             out["step_ms_max"] = float(1e3 * s.max())
+        if self._step_cpu_s:
+            cpu = np.asarray(self._step_cpu_s)
+            out["step_cpu_ms_p50"] = float(1e3 * np.percentile(cpu, 50))
+            out["step_cpu_ms_p99"] = float(1e3 * np.percentile(cpu, 99))
         return out

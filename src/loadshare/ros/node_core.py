@@ -113,6 +113,9 @@ class CycleCommands:
         readings: each stream's reading of the cycle.
         enabled: whether the controller is enabled.
         wall_start_s: ``time.perf_counter()`` at the start of the cycle.
+        cpu_start_s: ``time.thread_time()`` at the start of the cycle (the control thread's CPU
+            time: with the wall time it tells a slow cycle from one that waited for the CPU or
+            the GIL).
     """
 
     t_s: float
@@ -127,6 +130,7 @@ class CycleCommands:
     readings: dict[str, Reading]
     enabled: bool
     wall_start_s: float
+    cpu_start_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -297,7 +301,7 @@ class ControllerCore:
 
         Bad data never raises: a controller exception or a non-finite command becomes a stop.
         """
-        wall0 = time.perf_counter()
+        wall0, cpu0 = time.perf_counter(), time.thread_time()
         failed = False
         inputs, node_faults, readings = self.inputs.gather(t_s)
         dt_s = self.period_s if self._last_t_s is None else t_s - self._last_t_s
@@ -358,11 +362,13 @@ class ControllerCore:
             readings=readings,
             enabled=enabled,
             wall_start_s=wall0,
+            cpu_start_s=cpu0,
         )
 
     def report(self, c: CycleCommands) -> CycleReport:
         """After the commands went out: record the loop timing and assemble the status."""
-        self.timing.record(c.wall_start_s, time.perf_counter() - c.wall_start_s)
+        self.timing.record(c.wall_start_s, time.perf_counter() - c.wall_start_s,
+                           time.thread_time() - c.cpu_start_s)
         t_s, twist = c.t_s, c.twist_base
         values: dict[str, object] = {
             "enabled": c.enabled,
