@@ -30,7 +30,8 @@ def ros2_latency(duration_s: float = 4.0, timeout_s: float = 120.0) -> dict[str,
 
     Returns:
         ``ros2_latency_ms_p50``/``_p99``, ``ros2_loop_rate_hz`` (cmd_vel rate at the subscriber),
-        ``ros2_node_step_ms_p99`` and ``ros2_n_cmd_vel``.
+        ``ros2_node_step_ms_p99`` (wall time) with ``ros2_node_step_cpu_ms_p99`` (the control
+        thread's CPU time) and ``ros2_n_cmd_vel``.
 
     Raises:
         Ros2Error: no ROS 2 environment, or a process failed.
@@ -103,6 +104,9 @@ def _driver(config_path: str, duration_s: float) -> dict[str, Any]:
         "n_cmd_vel": res["n_cmd_vel"],
         "loop_rate_hz": res["rate_hz"],
         "node_step_ms_p99": float(status["step_ms_p99"]) if "step_ms_p99" in status else None,
+        "node_step_cpu_ms_p99": (
+            float(status["step_cpu_ms_p99"]) if "step_cpu_ms_p99" in status else None
+        ),
         "node_code": status.get("code", ""),
     }
 
