@@ -133,32 +133,34 @@ def bench_field(n: int = 300) -> dict[str, float]:
     rear_scan = bench.scan()
     bench.pose_odom = np.zeros(3)
     out: dict[str, float] = {}
-    models: dict[str, FieldObstacleModel] = {}
+    half = footprint_half_extents(p.costmap.footprint_m)
     # "two": the controller's path, both scans of a cycle in one pass (ingest_scans); "two_per_scan":
-    # one full update per scan (ingest_scan twice), the path before issue 16's one pass, same state
-    for label, scans in (("one", [(scan, front)]), ("two", [(scan, front), (rear_scan, rear)]),
-                         ("two_per_scan", [(scan, front), (rear_scan, rear)])):
-        model = FieldObstacleModel(p.field_model, footprint_half_extents(p.costmap.footprint_m), p.robot.board_length_m)
-        samples = []
-        for k in range(n):
-            for sc, _ in scans:
-                sc.stamp_s = 0.025 * k
+    # one full update per scan (ingest_scan twice), the path before issue 16's one pass, same state.
+    # The three are timed in turn within each cycle, so that a machine whose speed drifts (a shared
+    # VM) slows them alike and their ratio holds.
+    models = {label: FieldObstacleModel(p.field_model, half, p.robot.board_length_m)
+              for label in ("one", "two", "two_per_scan")}
+    both = [(scan, front), (rear_scan, rear)]
+    samples: dict[str, list[float]] = {label: [] for label in models}
+    for k in range(n):
+        for sc, _ in both:
+            sc.stamp_s = 0.025 * k
+        for label, model in models.items():
             t0 = time.perf_counter()
-            if label == "two_per_scan":
-                for sc, lp in scans:
-                    model.ingest_scan(sc, np.zeros(3), lp, T_end, board)
+            if label == "one":
+                model.ingest_scans(both[:1], np.zeros(3), T_end, board)
+            elif label == "two":
+                model.ingest_scans(both, np.zeros(3), T_end, board)
             else:
-                model.ingest_scans(scans, np.zeros(3), T_end, board)
-            samples.append(time.perf_counter() - t0)
-        p50, p99 = _percentiles_us(samples)
-        key = {"one": "field_update_ms_p50", "two": "field_update_two_lidars_ms_p50",
-               "two_per_scan": "field_update_two_lidars_per_scan_ms_p50"}[label]
-        out[key] = p50 / 1e3
-        if label == "one":
-            out["field_update_ms_p99"] = p99 / 1e3
-        models[label] = model
-    out["field_update_two_lidars_one_pass_over_per_scan"] = (
-        out["field_update_two_lidars_ms_p50"] / out["field_update_two_lidars_per_scan_ms_p50"])
+                for sc, lp in both:
+                    model.ingest_scan(sc, np.zeros(3), lp, T_end, board)
+            samples[label].append(time.perf_counter() - t0)
+    out["field_update_ms_p50"], p99 = (v / 1e3 for v in _percentiles_us(samples["one"]))
+    out["field_update_ms_p99"] = p99
+    out["field_update_two_lidars_ms_p50"] = _percentiles_us(samples["two"])[0] / 1e3
+    out["field_update_two_lidars_per_scan_ms_p50"] = _percentiles_us(samples["two_per_scan"])[0] / 1e3
+    out["field_update_two_lidars_one_pass_over_per_scan"] = float(
+        np.median(np.asarray(samples["two"]) / np.asarray(samples["two_per_scan"])))
     q = []
     wrench = np.array([5.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     for _ in range(n):
