@@ -130,7 +130,7 @@ class CycleCommands:
     readings: dict[str, Reading]
     enabled: bool
     wall_start_s: float
-    cpu_start_s: float = 0.0
+    cpu_start_s: float
 
 
 @dataclass(frozen=True)
