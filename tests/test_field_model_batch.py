@@ -3,6 +3,7 @@ one update per scan leaves it (the path kept as :meth:`FieldObstacleModel.ingest
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -10,6 +11,7 @@ import pytest
 
 from loadshare.io_types import ScanInput
 from loadshare.obstacles.field_model import FieldObstacleModel
+from loadshare.obstacles.human_mask import human_position_odom
 from loadshare.params import FieldParams
 
 FRONT = np.array([0.6, 0.0, 0.0])  # (x, y, yaw) of the LIDARs in base_link
@@ -39,7 +41,7 @@ def test_one_pass_over_a_cycles_scans_equals_one_update_per_scan(seed: int) -> N
     # cycles, the rear scan up to 20 ms after the front one: cells are forgotten at the front
     # scan's stamp and hit again by the rear scan of the same cycle.
     params = FieldParams(memory_decay_s=0.3)
-    per_scan, one_pass, no_forget = (FieldObstacleModel(params, (0.48, 0.40), 0.9144) for _ in range(3))
+    per_scan, one_pass = (FieldObstacleModel(params, (0.48, 0.40), 0.9144) for _ in range(2))
     rng = np.random.default_rng(seed)
     pose = np.zeros(3)
     t_s = 0.0
@@ -50,13 +52,16 @@ def test_one_pass_over_a_cycles_scans_equals_one_update_per_scan(seed: int) -> N
         scans = [(_scan(rng, t_s), FRONT)]
         if rng.uniform() < 0.8:
             scans.append((_scan(rng, t_s + float(rng.uniform(0.0, 0.02))), REAR))
+        # the one pass without the forgetting at the first scan's stamp, from the same memory and
+        # with the same partner mask: what the forgetting guards against
+        no_forget = copy.deepcopy(per_scan.memory)
+        human = human_position_odom(pose, T_BASE_BOARD_END, params.human_offset_m)
+        for scan, laser in scans:
+            no_forget.insert_scan(scan, pose, laser, human)
+        no_forget.points(scans[-1][0].stamp_s)
         for scan, laser in scans:
             per_scan.ingest_scan(scan, pose, laser, T_BASE_BOARD_END, BOARD_POSE_BASE)
         one_pass.ingest_scans(scans, pose, T_BASE_BOARD_END, BOARD_POSE_BASE)
-        # the one pass without the forgetting at the first scan's stamp: what it guards against
-        for scan, laser in scans:
-            no_forget.memory.insert_scan(scan, pose, laser, None)
-        no_forget.memory.points(scans[-1][0].stamp_s)
         for a, b in zip(_state(per_scan), _state(one_pass), strict=True):
             np.testing.assert_array_equal(a, b)
         wrench = np.array([rng.normal(0, 5), rng.normal(0, 5), 0.0, 0.0, 0.0, rng.normal(0, 1)])
@@ -64,11 +69,5 @@ def test_one_pass_over_a_cycles_scans_equals_one_update_per_scan(seed: int) -> N
         sb = one_pass.step(pose, wrench, 0.01, BOARD_POSE_BASE)
         np.testing.assert_array_equal(sa.wrench_obs, sb.wrench_obs)
         assert (sa.blocked, sa.clearance_m) == (sb.blocked, sb.clearance_m)
-        forgetting_mattered += not np.array_equal(per_scan.memory._count, no_forget.memory._count)
-        no_forget.memory._count[...] = per_scan.memory._count  # realign for the next cycle
-        no_forget.memory._pt[...] = per_scan.memory._pt
-        no_forget.memory._evidence[...] = per_scan.memory._evidence
-        no_forget.memory._occ[...] = per_scan.memory._occ
-        no_forget.memory._t_hit[...] = per_scan.memory._t_hit
-        no_forget.memory._t_seen[...] = per_scan.memory._t_seen
+        forgetting_mattered += not np.array_equal(per_scan.memory._count, no_forget._count)
     assert forgetting_mattered > 0  # the test exercised the forgetting between the two scans
