@@ -43,6 +43,7 @@ from loadshare.io_types import (
 )
 from loadshare.kinematics import RobotModel
 from loadshare.obstacles.field_model import planar_pose_of
+from loadshare.obstacles.human_mask import human_keep_mask
 from loadshare.obstacles.model import ModelContext, ObstacleModel, ScanObservation, no_points
 from loadshare.obstacles.registry import make_obstacle_model
 from loadshare.params import ControllerParams
@@ -533,8 +534,9 @@ class Controller:
         fp = self.params.field_model
         end_x = board[0] + (length + fp.human_offset_m) * c
         end_y = board[1] + (length + fp.human_offset_m) * s
-        near = np.hypot(points_base[:, 0] - end_x, points_base[:, 1] - end_y) < fp.human_mask_radius_m
-        return points_base[~near] if near.any() else points_base
+        # the field model's partner mask, here in base_link
+        keep = human_keep_mask(points_base, (end_x, end_y), fp.human_mask_radius_m)
+        return points_base if keep.all() else points_base[keep]
 
     def _ingest_scans(
         self, inputs: ControllerInputs, faults: list[InputFault], T_base_grasp: FloatArray | None

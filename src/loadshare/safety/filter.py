@@ -72,6 +72,7 @@ _RECHOOSE = 3  # re-choices of the bounds at the solution (one suffices almost a
 _BISECTIONS = 4  # halvings of the back-off toward the braked previous command
 _SLACK_WEIGHT = 1e3  # [-] sqrt of the penalty on a violation (1 mm/s costs like 1 m/s of deviation)
 _VERIFY_FRACTION = 0.75  # the maneuver must keep this fraction of d_stop
+_NO_ROWS = np.zeros(0, dtype=np.intp)  # no obstacle row active
 _DECIMATION_CELL_M = 0.01  # [m] grid of the point decimation
 _DECIMATE_ABOVE = 64  # points: fewer are used as they are
 _ZERO3 = np.zeros(3)  # read only: the placeholder of an absent twist in the compiled calls
@@ -201,26 +202,34 @@ class SafetyFilter:
     def set_extra_bodies(self, extra_bodies: tuple[BodyRectangle, ...]) -> None:
         """Replace the rectangles kept clear besides the footprint (e.g. the board and the arm at
         this cycle's pose relative to the base)."""
-        self.bodies = (self._footprint, *extra_bodies)
-        self._radii = [math.hypot(*b.center_xy_m) + math.hypot(*b.half_extents_m) for b in self.bodies]
-        self._radius = max(self._radii)
+        bodies = (self._footprint, *extra_bodies)
+        self.bodies = bodies
         # The compiled loops' view of the bodies (_filter_kernels.BODY_* columns) and, for each body moved
         # or turned on the base, the offset and rotation that give the points in its frame. Over a
         # body that is above what it covers (the board), a point closer than half of d_stop came
         # from under it: the rows and the verification keep a point that approaches from outside
         # at 0.75 d_stop or more, so only an obstacle lower than the body gets that close.
+        # (Called every cycle with the board and the arm: plain floats, one table, no temporaries.)
         above, penetration = 0.5 * self.params.d_stop_m, -self.params.max_penetration_m
-        rows = []
-        self._frames: list[tuple[int, FloatArray, FloatArray]] = []
-        for i, (body, radius) in enumerate(zip(self.bodies, self._radii, strict=True)):
-            moved = body.center_xy_m != (0.0, 0.0) or body.yaw_rad != 0.0
-            rows.append((body.half_extents_m[0], body.half_extents_m[1], body.center_xy_m[0],
-                         body.center_xy_m[1], body.yaw_rad, radius,
-                         above if body.above_what_is_inside else penetration, 1.0 if moved else 0.0))
+        table = np.empty((len(bodies), 8))
+        radii = []
+        frames: list[tuple[int, FloatArray, FloatArray]] = []
+        for i, body in enumerate(bodies):
+            hx, hy = body.half_extents_m
+            cx, cy = body.center_xy_m
+            yaw = body.yaw_rad
+            radius = math.hypot(cx, cy) + math.hypot(hx, hy)
+            radii.append(radius)
+            moved = cx != 0.0 or cy != 0.0 or yaw != 0.0
+            table[i] = (hx, hy, cx, cy, yaw, radius,
+                        above if body.above_what_is_inside else penetration, 1.0 if moved else 0.0)
             if moved:
-                c, s = math.cos(body.yaw_rad), math.sin(body.yaw_rad)
-                self._frames.append((i, np.asarray(body.center_xy_m), np.array([[c, -s], [s, c]])))
-        self._bodies_table = np.array(rows, dtype=np.float64)
+                c, s = math.cos(yaw), math.sin(yaw)
+                frames.append((i, np.array((cx, cy)), np.array(((c, -s), (s, c)))))
+        self._radii = radii
+        self._radius = max(radii)
+        self._frames = frames
+        self._bodies_table = table
 
     def influence_distance_m(self, dt_s: float, speed_mps: float | None = None,
                              yaw_rate_radps: float | None = None) -> float:
@@ -364,8 +373,9 @@ class SafetyFilter:
                 break
             m = k.size
             k_again, changed, rows2 = index[:m], index[m:2 * m], index[2 * m:]
-            lin_active = [i for i in active if i < A.shape[0] - 2]
-            yaw_active = [i - (A.shape[0] - 2) for i in active if i >= A.shape[0] - 2]
+            n_lin = A.shape[0] - 2
+            lin_active = active[active < n_lin]
+            yaw_active = (active[active >= n_lin] - n_lin).tolist()
             same = (not changed[point_of_row[lin_active]].any()
                     and all(b2[-2 + j] == b[-2 + j] for j in yaw_active)
                     and bool(np.all(A2 @ u <= b2 + 1e-9)))
@@ -380,7 +390,7 @@ class SafetyFilter:
             u = limited_base_twist(u, prev, float(dt_s), lim)
         else:
             u = limit_base_twist(u, prev, dt_s, lim).value  # raises, as it always did
-        return u, feasible, len(active)
+        return u, feasible, int(active.size)
 
     def _hard_rows(self, prev: FloatArray | None, dt_s: float) -> tuple[FloatArray, FloatArray]:
         """Speed limits and, from ``prev``, acceleration limits as rows ``A u ≤ b``."""
@@ -393,7 +403,7 @@ class SafetyFilter:
         return _HARD_ROWS, b
 
     def _solve(self, u_ref: FloatArray, A: FloatArray, b: FloatArray, prev: FloatArray | None,
-               dt_s: float) -> tuple[FloatArray, bool, list[int]]:
+               dt_s: float) -> tuple[FloatArray, bool, NDArray[np.intp]]:
         """The weighted projection onto the obstacle rows and the speed/acceleration limits.
 
         From ``prev``, a row that cannot be met within one step is replaced by braking toward it
@@ -416,7 +426,7 @@ class SafetyFilter:
             if solved:
                 u = z * Winv
                 met = not relaxed or bool(np.all(A @ u <= b + 1e-6))
-                return u, met, [int(i) for i in np.flatnonzero(lam[:m] > 0.0)]
+                return u, met, np.flatnonzero(lam[:m] > 0.0)
         b_eff = vec[3 + n_all:3 + n_all + m]
         # Least violation: one slack σ ≥ 0 on every obstacle row, weighted heavily.
         A_slack = np.zeros((m + A_hard.shape[0] + 1, 4))
@@ -427,10 +437,11 @@ class SafetyFilter:
         res = project_onto_polyhedron(np.append(self._W * u_ref, 0.0), A_slack,
                                       np.concatenate([b_eff, b_hard, [0.0]]))
         if res.feasible:
-            return res.z[:3] * Winv, False, [i for i in res.active if i < m]
+            active = np.array(res.active, dtype=np.intp)
+            return res.z[:3] * Winv, False, active[active < m]
         if prev is None:
-            return np.zeros(3), False, []
-        return controlled_stop_twist(prev, dt_s, self.limits), False, []
+            return np.zeros(3), False, _NO_ROWS
+        return controlled_stop_twist(prev, dt_s, self.limits), False, _NO_ROWS
 
     def _verify(self, u: FloatArray, prev: FloatArray | None, seen: _Seen,
                 dt_s: float) -> tuple[FloatArray, bool]:
