@@ -58,3 +58,55 @@ def test_compiled_free_lane_shifts_equal_the_reference_with_ties() -> None:
         t_min, t_max, margin = -rng.uniform(0.0, 3.0), rng.uniform(0.0, 3.0), rng.uniform(0.0, 0.1)
         assert free_lane_shifts(lo, hi, t_min, t_max, margin) == reference_free_lane_shifts(
             lo, hi, t_min, t_max, margin)
+
+
+def _dead_end(rng: np.random.Generator, depth_m: float, half_width_m: float) -> np.ndarray:
+    """A U of walls around the robot's front: a face at ``depth_m`` ahead (+x), sides at ±half_width."""
+    x = np.linspace(-1.0, depth_m, 80)
+    y = np.linspace(-half_width_m, half_width_m, 60)
+    walls = [np.column_stack([np.full_like(y, depth_m), y]),
+             np.column_stack([x, np.full_like(x, half_width_m)]),
+             np.column_stack([x, np.full_like(x, -half_width_m)])]
+    pts = np.vstack(walls)
+    return pts + rng.normal(0.0, 0.003, pts.shape)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_proposal_equals_the_reference_in_a_dead_end_and_after_it(seed: int) -> None:
+    """The stateful branches the random walls rarely reach: a stalled pull into a U (engaged, no
+    free side, blocked after blocked_confirm_s), the pull let go (the engagement and the side held
+    for hold_s, then dropped), a U with one open side (a side chosen and slid toward), and a lone
+    face whose other side becomes nearer by less than switch_margin_m while the pull is let go
+    for 2.3 s (engaged for hold_s, the side remembered for hold_s more, then chosen afresh)."""
+    rng = np.random.default_rng(seed)
+    params = FieldParams()
+    ours, ref = DirectionProposal(params), ReferenceProposal(params)
+    pose = np.array([0.0, 0.0, rng.normal(0.0, 0.05)])
+    seen = {"blocked": 0, "engaged": 0, "released": 0, "side": 0}
+    for step in range(1200):
+        if step in (0, 400, 550):
+            # a closed U first, then one open to a random side (its wall moved out of reach), then
+            # a lone face with both sides open
+            pts = _dead_end(rng, 0.48 + params.engage_distance_m * rng.uniform(0.3, 0.9), 0.5)
+            if step == 400:
+                pts = pts[pts[:, 1] * (1.0 if rng.uniform() < 0.5 else -1.0) < 0.45]
+            if step == 550:
+                pts = pts[np.abs(pts[:, 1]) < 0.45]
+                side = 1.0 if rng.uniform() < 0.5 else -1.0
+                pts[:, 1] -= 0.05 * side  # that side nearer
+        if step == 850:
+            pts[:, 1] += 0.07 * side  # now the other side, by less than switch_margin_m
+        # let go, then pull again: 1.8 s, 0.6 s (shorter than hold_s: still engaged), 2.3 s
+        paused = 150 <= step < 330 or 700 <= step < 760 or 850 <= step < 1080
+        force = 0.0 if paused else rng.uniform(5.0, 25.0)
+        wrench = np.array([force, rng.normal(0.0, 0.5), 0.0, 0.0, 0.0, 0.0])
+        a = ours.update(pose, wrench, pts, 0.01, None)
+        b = ref.update(pose, wrench, pts, 0.01, None)
+        for f in dataclasses.fields(a):
+            np.testing.assert_array_equal(getattr(a, f.name), getattr(b, f.name), err_msg=f.name)
+        seen["blocked"] += a.blocked
+        seen["engaged"] += a.engaged
+        seen["released"] += (150 <= step < 330) and not a.engaged
+        seen["side"] += a.side != 0
+        pose = pose + np.array([rng.normal(0.0, 2e-4), rng.normal(0.0, 2e-4), 0.0])  # stalled
+    assert seen["blocked"] > 0 and seen["engaged"] > 0 and seen["released"] > 0 and seen["side"] > 0, seen

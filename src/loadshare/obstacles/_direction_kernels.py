@@ -104,3 +104,120 @@ def lane_geometry(a: FloatArray, b: FloatArray, a_min: float, a_max: float, b_mi
             hi[q] = b[i] - b_min
             q += 1
     return True, ahead, fa, fb, lo, hi, room_left, room_right
+
+
+# The proposal's state between steps (DirectionProposal._state), one float64 array: the filtered
+# pull direction (odom), the side, the engagement and its timers, the tangential force (odom), the
+# last position and the speed along the pull (each with a flag: unknown until seen).
+S_UX, S_UY, S_SIDE, S_ENGAGED, S_LOST, S_IDLE, S_NO_SIDE, S_BLOCKED = 0, 1, 2, 3, 4, 5, 6, 7
+S_TX, S_TY, S_HAS_LAST, S_LAST_X, S_LAST_Y, S_HAS_SPEED, S_SPEED = 8, 9, 10, 11, 12, 13, 14
+STATE_SIZE = 15
+
+# The parameters the per-step logic reads (DirectionProposal._law), one float64 array.
+P_MIN_PULL, P_PULL_FILTER, P_ENGAGE, P_HYSTERESIS, P_ANGLE_ON, P_ANGLE_OFF, P_STALL = 0, 1, 2, 3, 4, 5, 6
+P_HOLD, P_CONFIRM, P_SWITCH, P_GAIN, P_MAX, P_SHIFT_GAIN, P_RATE = 7, 8, 9, 10, 11, 12, 13
+LAW_SIZE = 14
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def track_pull_and_speed(state: FloatArray, law: FloatArray, x: float, y: float, fx_odom: float,
+                         fy_odom: float, dt: float) -> tuple[float, float]:  # pragma: no cover
+    """``_track_pull`` then ``_track_speed`` of the proposal: (pull [N], |u|), ``state`` updated."""
+    pull = np.hypot(fx_odom, fy_odom)
+    if pull >= law[P_MIN_PULL]:
+        rx = fx_odom / pull
+        ry = fy_odom / pull
+        if state[S_UX] == 0.0 and state[S_UY] == 0.0:
+            state[S_UX] = rx
+            state[S_UY] = ry
+        else:
+            k = 1.0 - math.exp(-dt / law[P_PULL_FILTER])
+            state[S_UX] = state[S_UX] + k * (rx - state[S_UX])
+            state[S_UY] = state[S_UY] + k * (ry - state[S_UY])
+    ux = state[S_UX]
+    uy = state[S_UY]
+    u_norm = np.hypot(ux, uy)
+    if state[S_HAS_LAST] != 0.0 and dt > 0.0 and u_norm > 1e-6:
+        v_along = ((x - state[S_LAST_X]) * ux + (y - state[S_LAST_Y]) * uy) / (dt * u_norm)
+        if state[S_HAS_SPEED] == 0.0:
+            state[S_SPEED] = v_along
+            state[S_HAS_SPEED] = 1.0
+        else:
+            a = 1.0 - math.exp(-dt / law[P_PULL_FILTER])
+            state[S_SPEED] += a * (v_along - state[S_SPEED])
+    state[S_HAS_LAST] = 1.0
+    state[S_LAST_X] = x
+    state[S_LAST_Y] = y
+    return pull, u_norm
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def engage_and_slide(state: FloatArray, law: FloatArray, pull: float, u_norm: float, ahead: float,
+                     angle: float, t_left: float, t_right: float, dt: float
+                     ) -> tuple[float, float]:  # pragma: no cover (compiled)
+    """``_update_engagement``, ``_choose_side`` and the ramped tangential force of the proposal:
+    the force (tx, ty) in ``odom`` [N], ``state`` updated."""
+    # _update_engagement
+    lane_free = t_left == 0.0 or t_right == 0.0
+    engaged = state[S_ENGAGED] != 0.0
+    facing = pull >= law[P_MIN_PULL] and math.isfinite(ahead) and math.isfinite(angle)
+    if engaged:
+        facing = facing and ahead <= law[P_ENGAGE] + law[P_HYSTERESIS] and angle <= law[P_ANGLE_OFF]
+    else:
+        facing = (facing and ahead <= law[P_ENGAGE] and angle <= law[P_ANGLE_ON]
+                  and state[S_HAS_SPEED] != 0.0 and state[S_SPEED] < law[P_STALL])
+    if facing and not lane_free:
+        engaged = True
+        state[S_LOST] = 0.0
+    elif engaged:
+        state[S_LOST] += dt
+        if lane_free or state[S_LOST] >= law[P_HOLD]:
+            engaged = False
+            state[S_IDLE] = 0.0
+    if not engaged:
+        state[S_IDLE] += dt
+        if state[S_IDLE] >= law[P_HOLD]:
+            state[S_SIDE] = 0.0
+    state[S_ENGAGED] = 1.0 if engaged else 0.0
+    # _choose_side (left, +1, first; a tie goes to the left)
+    if engaged:
+        left_ok = math.isfinite(t_left)
+        right_ok = math.isfinite(t_right)
+        if not (left_ok or right_ok):
+            state[S_NO_SIDE] += dt
+            confirmed = state[S_NO_SIDE] >= law[P_CONFIRM]
+            if confirmed:
+                state[S_SIDE] = 0.0
+            state[S_BLOCKED] = 1.0 if confirmed else 0.0
+        else:
+            state[S_NO_SIDE] = 0.0
+            state[S_BLOCKED] = 0.0
+            best = 1.0 if left_ok and (not right_ok or t_left <= t_right) else -1.0
+            t_best = t_left if best > 0.0 else t_right
+            side = state[S_SIDE]
+            side_ok = (side == 1.0 and left_ok) or (side == -1.0 and right_ok)
+            if not side_ok or t_best + law[P_SWITCH] < (t_left if side == 1.0 else t_right):
+                state[S_SIDE] = best
+    else:
+        state[S_NO_SIDE] = 0.0
+        state[S_BLOCKED] = 0.0
+    # the tangential force, ramped
+    side = state[S_SIDE]
+    target_x = 0.0
+    target_y = 0.0
+    to_go = t_left if side > 0.0 else t_right
+    if engaged and side != 0.0 and state[S_BLOCKED] == 0.0 and math.isfinite(to_go):
+        gain = side * min(law[P_GAIN] * pull, law[P_MAX], law[P_SHIFT_GAIN] * to_go)
+        target_x = gain * (-state[S_UY] / u_norm)
+        target_y = gain * (state[S_UX] / u_norm)
+    dx = target_x - state[S_TX]
+    dy = target_y - state[S_TY]
+    step = law[P_RATE] * dt
+    n = np.hypot(dx, dy)
+    if n > step:
+        k = step / n
+        dx = dx * k
+        dy = dy * k
+    state[S_TX] = state[S_TX] + dx
+    state[S_TY] = state[S_TY] + dy
+    return state[S_TX], state[S_TY]

@@ -36,7 +36,33 @@ from numpy.typing import ArrayLike
 
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray
-from loadshare.obstacles._direction_kernels import free_lane_shifts_kernel, lane_geometry
+from loadshare.obstacles._direction_kernels import (
+    LAW_SIZE,
+    P_ANGLE_OFF,
+    P_ANGLE_ON,
+    P_CONFIRM,
+    P_ENGAGE,
+    P_GAIN,
+    P_HOLD,
+    P_HYSTERESIS,
+    P_MAX,
+    P_MIN_PULL,
+    P_PULL_FILTER,
+    P_RATE,
+    P_SHIFT_GAIN,
+    P_STALL,
+    P_SWITCH,
+    S_BLOCKED,
+    S_ENGAGED,
+    S_SIDE,
+    S_UX,
+    S_UY,
+    STATE_SIZE,
+    engage_and_slide,
+    free_lane_shifts_kernel,
+    lane_geometry,
+    track_pull_and_speed,
+)
 from loadshare.params import FieldParams
 
 _FRONT_TOLERANCE_M = 0.02  # points up to this far behind the front still count as ahead (corners)
@@ -109,22 +135,27 @@ class DirectionProposal:
         w = 0.5 * self.params.board_width_m
         self._board_local = np.array(
             [[0.0, w], [self.board_length_m, w], [self.board_length_m, -w], [0.0, -w]])
+        law = np.empty(LAW_SIZE)
+        for index, value in ((P_MIN_PULL, params.min_pull_n), (P_PULL_FILTER, params.pull_filter_s),
+                             (P_ENGAGE, params.engage_distance_m),
+                             (P_HYSTERESIS, _ENGAGE_HYSTERESIS_M),
+                             (P_ANGLE_ON, params.face_angle_on_rad),
+                             (P_ANGLE_OFF, params.face_angle_off_rad),
+                             (P_STALL, params.stall_speed_mps), (P_HOLD, params.hold_s),
+                             (P_CONFIRM, params.blocked_confirm_s),
+                             (P_SWITCH, params.switch_margin_m), (P_GAIN, params.tangential_gain),
+                             (P_MAX, params.tangential_max_n), (P_SHIFT_GAIN, params.shift_gain_npm),
+                             (P_RATE, params.tangential_rate_nps)):
+            law[index] = value
+        self._law = law
         self.reset()
 
     def reset(self) -> None:
         """Forget the pull direction, the chosen side and the timers."""
-        # the filtered pull direction (odom), the base's last position and the tangential force
-        # (odom) as Python floats: per step the proposal is scalar arithmetic on 2-vectors
-        self._ux = self._uy = 0.0
-        self._side = 0
-        self._engaged = False
-        self._lost_s = 0.0
-        self._idle_s = 0.0
-        self._no_side_s = 0.0
-        self._blocked = False
-        self._tx = self._ty = 0.0
-        self._last_xy: tuple[float, float] | None = None
-        self._speed_along: float | None = None  # unknown until two poses were seen
+        # the filtered pull direction and the tangential force (odom), the side, the engagement,
+        # its timers, the last position and the speed along the pull: one array that the
+        # compiled per-step logic updates (_direction_kernels.S_*)
+        self._state = np.zeros(STATE_SIZE)
 
     def _outline_base(self, board_pose_base: FloatArray | None) -> list[list[float]]:
         """The base's corners, then the board's when included: (x, y) in ``base_link`` [m]."""
@@ -163,99 +194,22 @@ class DirectionProposal:
         p = self.params
         dt = min(max(float(dt_s), 0.0), 0.1) if math.isfinite(dt_s) else 0.0
         c, s = math.cos(yaw), math.sin(yaw)
-        pull = self._track_pull(c * w0 - s * w1, s * w0 + c * w1, dt)
-        ux, uy = self._ux, self._uy
-        u_norm = float(np.hypot(ux, uy))
-        self._track_speed(x, y, u_norm, dt)
+        state = self._state
+        # compiled: the pull direction and the speed along it (the module docstring's step 1)
+        pull, u_norm = track_pull_and_speed(state, self._law, x, y, c * w0 - s * w1,
+                                            s * w0 + c * w1, dt)
         ahead, angle, t_left, t_right = math.inf, math.nan, 0.0, 0.0
-        if p.direction_enabled and u_norm > 1e-6 and (pull >= p.min_pull_n or self._engaged):
+        if p.direction_enabled and u_norm > 1e-6 and (pull >= p.min_pull_n or state[S_ENGAGED] != 0.0):
             ahead, angle, t_left, t_right = self._geometry(
-                pose, ux / u_norm, uy / u_norm, points_odom, bp)
-        self._update_engagement(pull, ahead, angle, t_left == 0.0 or t_right == 0.0, dt)
-        if self._engaged:
-            self._choose_side(t_left, t_right, dt)
-        else:
-            self._no_side_s = 0.0
-            self._blocked = False
-
-        target_x = target_y = 0.0
-        to_go = t_left if self._side > 0 else t_right
-        if self._engaged and self._side != 0 and not self._blocked and math.isfinite(to_go):
-            gain = self._side * min(p.tangential_gain * pull, p.tangential_max_n, p.shift_gain_npm * to_go)
-            target_x, target_y = gain * (-uy / u_norm), gain * (ux / u_norm)
-        dx, dy = target_x - self._tx, target_y - self._ty
-        step = p.tangential_rate_nps * dt
-        n = float(np.hypot(dx, dy))
-        if n > step:
-            k = step / n
-            dx, dy = dx * k, dy * k
-        tx, ty = self._tx + dx, self._ty + dy
-        self._tx, self._ty = tx, ty
+                pose, float(state[S_UX]) / u_norm, float(state[S_UY]) / u_norm, points_odom, bp)
+        # compiled: engagement, side and the ramped tangential force (steps 2-4)
+        tx, ty = engage_and_slide(state, self._law, pull, u_norm, ahead, angle, t_left, t_right, dt)
+        engaged = bool(state[S_ENGAGED])
         return DirectionResult(wrench_tangential=np.array([c * tx + s * ty, -s * tx + c * ty, 0.0]),
-                               side=self._side if self._engaged else 0, blocked=self._blocked,
-                               engaged=self._engaged, face_angle_rad=angle, obstacle_ahead_m=ahead,
+                               side=int(state[S_SIDE]) if engaged else 0,
+                               blocked=bool(state[S_BLOCKED]), engaged=engaged,
+                               face_angle_rad=angle, obstacle_ahead_m=ahead,
                                shift_left_m=t_left, shift_right_m=t_right)
-
-    def _track_pull(self, fx_odom: float, fy_odom: float, dt: float) -> float:
-        """Low-pass the pull direction (odom); return the pull's magnitude [N]."""
-        pull = float(np.hypot(fx_odom, fy_odom))
-        if pull >= self.params.min_pull_n:
-            rx, ry = fx_odom / pull, fy_odom / pull
-            if self._ux == 0.0 and self._uy == 0.0:
-                self._ux, self._uy = rx, ry
-            else:
-                k = 1.0 - math.exp(-dt / self.params.pull_filter_s)
-                self._ux, self._uy = self._ux + k * (rx - self._ux), self._uy + k * (ry - self._uy)
-        return pull
-
-    def _track_speed(self, x: float, y: float, u_norm: float, dt: float) -> None:
-        """Low-pass the base speed along the pull, from successive poses."""
-        if self._last_xy is not None and dt > 0.0 and u_norm > 1e-6:
-            v_along = ((x - self._last_xy[0]) * self._ux + (y - self._last_xy[1]) * self._uy) / (dt * u_norm)
-            if self._speed_along is None:
-                self._speed_along = v_along
-            else:
-                a = 1.0 - math.exp(-dt / self.params.pull_filter_s)
-                self._speed_along += a * (v_along - self._speed_along)
-        self._last_xy = (x, y)
-
-    def _update_engagement(self, pull: float, ahead: float, angle: float, lane_free: bool, dt: float) -> None:
-        """Engage on a face met head-on by a stalled pull; release with hysteresis."""
-        p = self.params
-        facing = pull >= p.min_pull_n and math.isfinite(ahead) and math.isfinite(angle)
-        if self._engaged:
-            facing = facing and ahead <= p.engage_distance_m + _ENGAGE_HYSTERESIS_M and angle <= p.face_angle_off_rad
-        else:
-            facing = (facing and ahead <= p.engage_distance_m and angle <= p.face_angle_on_rad
-                      and self._speed_along is not None and self._speed_along < p.stall_speed_mps)
-        if facing and not lane_free:
-            self._engaged = True
-            self._lost_s = 0.0
-        elif self._engaged:
-            self._lost_s += dt
-            if lane_free or self._lost_s >= p.hold_s:
-                self._engaged = False
-                self._idle_s = 0.0
-        if not self._engaged:
-            # The side is remembered for hold_s, so that a face met again soon is passed the same way.
-            self._idle_s += dt
-            if self._idle_s >= p.hold_s:
-                self._side = 0
-
-    def _choose_side(self, t_left: float, t_right: float, dt: float) -> None:
-        p = self.params
-        shifts = {1: t_left, -1: t_right}
-        feasible = [k for k, t in shifts.items() if math.isfinite(t)]
-        if not feasible:
-            self._no_side_s += dt
-            self._side = 0 if self._no_side_s >= p.blocked_confirm_s else self._side
-            self._blocked = self._no_side_s >= p.blocked_confirm_s
-            return
-        self._no_side_s = 0.0
-        self._blocked = False
-        best = min(feasible, key=lambda k: (shifts[k], -k))
-        if self._side not in feasible or shifts[best] + p.switch_margin_m < shifts[self._side]:
-            self._side = best
 
     def _geometry(self, pose: FloatArray, ux: float, uy: float, points_odom: ArrayLike,
                   board_pose_base: FloatArray | None) -> tuple[float, float, float, float]:
