@@ -28,6 +28,8 @@ from loadshare.variable_admittance import (
 )
 
 DT = 0.01
+BAND = {"light_band_time_s": (0.08, 0.32, 0.32)}  # the defaults: 2, 0.5, 0.5 Hz
+OFF = {"light_band_time_s": (0.0, 0.0, 0.0), "fall_window_s": 0.0}  # at every frequency, no rounding
 
 
 def _params(**variable: object) -> AdmittanceParams:
@@ -191,7 +193,7 @@ def _applied_levels_walking_into_a_wall(window_s: float) -> np.ndarray:
     clearance updated only at a 40 Hz scan rate (every 2.5 control steps, as the field model's)."""
     law = VariableAdmittance(_params(level_window_s=window_s))
     pull, speed = np.array([6.0, 0.0]), np.array([0.8, 0.0])
-    for _ in range(200):
+    for _ in range(260):  # the fall (1.5 s) and the fall window (0.6 s) settled at the floor
         law.smooth(law.schedule(pull, speed, DT, None, 5.0), DT)
     clearance, levels = 0.8, []
     for k in range(100):
@@ -259,12 +261,15 @@ def _drive_law(
 
 
 def test_tank_energy_balance_matches_an_independent_integration() -> None:
+    # The lightness at every frequency (light_band_time_s 0; the light band: the test below).
     # No base spring (K = 0 on x, y, rz; D = 0): the base rows are driven by the held F_obs alone,
     # so the continuous system is exactly  s M ẇ = −s D w + F_obs,  Ṫ = σ D w² − (1/s − 1) F_obs w.
     adm_params = AdmittanceParams(
         stiffness=(0.0, 0.0, 500.0, 500.0, 500.0, 0.0),
         # the held drive enters as F_obs: the obstacle rule is set out of reach here
-        variable=VariableAdmittanceParams(tank_max_j=1e6, tank_initial_j=3.0, obstacle_force_n=1e3),
+        variable=VariableAdmittanceParams(
+            tank_max_j=1e6, tank_initial_j=3.0, obstacle_force_n=1e3, **OFF  # type: ignore[arg-type]
+        ),
     )
     rng = np.random.default_rng(1)
     n = 400
@@ -295,13 +300,16 @@ def test_tank_energy_balance_matches_an_independent_integration() -> None:
         assert y[3] == pytest.approx(tank[k + 1], rel=1e-6, abs=1e-9)
 
 
-def test_closed_loop_with_a_passive_human_never_returns_more_energy_than_the_tank_held() -> None:
+@pytest.mark.parametrize("variable", [OFF, BAND, {}], ids=["all-frequencies", "light-band", "defaults"])
+def test_closed_loop_with_a_passive_human_never_returns_more_energy_than_the_tank_held(
+    variable: dict[str, object],
+) -> None:
     # Thesis gains, a human who is a damper and a spring to the start (passive) plus random
     # pushes and pulls: the energy the base gives back through its drive port never exceeds what
     # the tank held at the start (the base starts at rest).
     rng = np.random.default_rng(7)
     for trial in range(6):
-        params = _params(tank_initial_j=0.5, tank_max_j=1.0)
+        params = _params(tank_initial_j=0.5, tank_max_j=1.0, **variable)
         adm = TwoMassAdmittance(params)
         law = VariableAdmittance(params)
         x_base = np.zeros(3)
@@ -383,20 +391,6 @@ def test_the_push_rail_pulls_the_base_back_to_the_line_and_heading_it_left() -> 
     assert not law.on_rail  # the push ended
 
 
-def test_at_the_thesis_damping_the_variable_step_is_the_constant_step_to_the_bit() -> None:
-    params = _params()
-    const, var = TwoMassAdmittance(params), TwoMassAdmittance(params)
-    law = VariableAdmittance(params)
-    rng = np.random.default_rng(2)
-    for _ in range(200):  # a light touch: the base stays below min_speed_mps, so λ stays 1
-        f = np.array([0.6, 0.3, 0.0, 0.0, 0.0, 0.05]) + rng.normal(0.0, 0.05, 6)
-        a = const.step(f, np.zeros(3), DT)
-        b = law.step(var, f, np.zeros(3), DT)
-        assert np.array_equal(a.twist_base_des, b.twist_base_des)
-        assert np.array_equal(const.state.twist_ee_rel, var.state.twist_ee_rel)
-    assert law.intent_level == 1.0
-
-
 def _pushed_backward(rail: bool, push_n: float, seconds: float = 8.0) -> tuple[float, float]:
     """Quasi-static planar push through a pivot (the module docstring's model).
 
@@ -443,3 +437,192 @@ def test_a_push_through_a_pivot_jackknifes_the_thesis_base_and_the_rail_holds_it
     for push in (5.0, 15.0, 30.0, 50.0):  # the docstring's trace/determinant bound: ≈ 64 N
         yaw, lateral = _pushed_backward(rail=True, push_n=push)
         assert yaw < 0.3 * 0.03 and lateral < 0.3 * 0.02, push  # the knock decays
+
+
+# --- the light band (light_band_time_s) and the rounded fall (fall_window_s) -------------------
+
+def _band_filter(scales: list[np.ndarray], drives: np.ndarray, tau: np.ndarray) -> list[np.ndarray]:
+    """f̃ per step, recomputed from the applied scales and the held drives (independent of the law):
+    f̃_k = f̃_(k−1) + α ((1/s_k − 1) u_k − f̃_(k−1)) on the axes with s_k < 1, α = 1 − exp(−h/τ)."""
+    alpha = np.where(tau > 0.0, -np.expm1(-DT / np.where(tau > 0.0, tau, 1.0)), 1.0)
+    f, out = np.zeros(3), []
+    for s, u in zip(scales, drives, strict=True):
+        target = np.where(s < 1.0, (1.0 / s - 1.0) * u, 0.0)
+        f = f + alpha * (target - f)
+        out.append(f.copy())
+    return out
+
+
+def test_tank_energy_balance_of_the_light_band_matches_an_independent_integration() -> None:
+    # As above, with the lightness only in the low band: the continuous system is the thesis row
+    # plus the held low-band actuator, M ẇ = −D w + F_obs + f̃,  Ṫ = σ D w² − f̃ w.
+    adm_params = AdmittanceParams(
+        stiffness=(0.0, 0.0, 500.0, 500.0, 500.0, 0.0),
+        variable=VariableAdmittanceParams(
+            tank_max_j=1e6, tank_initial_j=3.0, obstacle_force_n=1e3, **BAND  # type: ignore[arg-type]
+        ),
+    )
+    rng = np.random.default_rng(1)
+    n = 400
+    forces = np.zeros((n, 6))
+    forces[:, 0] = 6.0 + rng.normal(0.0, 0.3, n)
+    forces[:, 1] = rng.normal(0.0, 0.3, n)
+    drives = np.column_stack(
+        [4.0 + rng.normal(0.0, 0.3, n), rng.normal(0.0, 0.3, n), rng.normal(0.0, 0.1, n)]
+    )
+    drives[300:, 0] = -3.0
+    adm = TwoMassAdmittance(adm_params)
+    law = VariableAdmittance(adm_params)
+    scales, tank, states, applied = [], [law.tank_energy_j], [np.zeros(3)], []
+    for f, u in zip(forces, drives, strict=True):
+        law.step(adm, f, u, DT)
+        scales.append(law.damping_base / np.array([20.0, 10.0, 4.0]))
+        tank.append(law.tank_energy_j)
+        states.append(adm.state.twist_base[[0, 1, 5]].copy())
+        applied.append(law.light_actuator)
+    assert min(s.min() for s in scales) < 0.5  # the damping did fall
+    expected = _band_filter(scales, drives, np.array(BAND["light_band_time_s"]))
+    np.testing.assert_allclose(np.array(applied), np.array(expected), rtol=1e-9, atol=1e-9)
+    assert max(abs(a[0]) for a in applied) > 1.0  # the actuator did act
+    m = np.array([0.1, 0.1, 0.1])
+    d = np.array([20.0, 10.0, 4.0])
+    sigma = adm_params.variable.harvest_fraction
+    y = np.concatenate([np.zeros(3), [3.0]])
+    for k in range(n):
+        u, fa = drives[k], expected[k]
+
+        def rhs(_t: float, z: np.ndarray, u: np.ndarray = u, fa: np.ndarray = fa) -> np.ndarray:
+            w = z[:3]
+            return np.concatenate([(u + fa - d * w) / m, [np.sum(sigma * d * w * w - fa * w)]])
+
+        y = solve_ivp(rhs, (0.0, DT), y, rtol=1e-10, atol=1e-12).y[:, -1]
+        np.testing.assert_allclose(y[:3], states[k + 1], rtol=1e-6, atol=1e-9)
+        assert y[3] == pytest.approx(tank[k + 1], rel=1e-6, abs=1e-9)
+
+
+def _sine_response(variable: dict[str, object] | None, freq_hz: float, axis: int) -> float:
+    """Steady amplitude of the base velocity on ``axis`` (0 x, 1 y, 2 yaw) under a drive of
+    amplitude 1 at ``freq_hz`` (0: a constant drive; no base spring: the drive enters as F_obs),
+    with the damping held at the floor (a steady pull along a measured 0.8 m/s motion) or, for
+    None, the constant gains. The amplitude is the DFT projection over the last 4 s."""
+    params = AdmittanceParams(
+        stiffness=(0.0, 0.0, 500.0, 500.0, 500.0, 0.0),
+        # the drive enters as F_obs: the obstacle rule is set out of reach (λ_obs = |F_obs|/1e12)
+        variable=VariableAdmittanceParams(obstacle_force_n=1e12, **(variable or {})),  # type: ignore[arg-type]
+    )
+    adm = TwoMassAdmittance(params)
+    law = None if variable is None else VariableAdmittance(params)
+    pull = np.array([6.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    start, steps = round(8.0 / DT), round(12.0 / DT)
+    projection = 0j
+    for k in range(steps):
+        drive = np.zeros(3)
+        drive[axis] = math.cos(2.0 * math.pi * freq_hz * k * DT)
+        if law is None:
+            adm.step(pull, drive, DT)
+        else:
+            law.step(adm, pull, drive, DT, None, np.array([0.8, 0.0, 0.0]))
+        if k >= start:  # the floor is reached in 1.5 s and the filter has settled
+            w = float(adm.state.twist_base[[0, 1, 5][axis]])
+            projection += w * np.exp(-2j * math.pi * freq_hz * k * DT)
+    if law is not None:
+        assert law.applied_level < 1e-11
+    return abs(projection) / (steps - start) * (1.0 if freq_hz == 0.0 else 2.0)
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_the_light_band_is_light_at_low_frequency_and_has_the_thesis_gains_above_it(axis: int) -> None:
+    floor = VariableAdmittanceParams().damping_min_fraction[axis]
+    tau = BAND["light_band_time_s"][axis]
+    # a steady drive: both laws answer 1/s times the thesis row (the lightness)
+    steady = _sine_response(None, 0.0, axis)
+    for law in (OFF, BAND):
+        assert _sine_response(law, 0.0, axis) == pytest.approx(steady / floor, rel=1e-6)
+    # above the band the light band's base answers as the thesis row times the band's first-order
+    # low-pass (the discrete one the law steps: F = α / (1 − (1 − α) e^(−jωh))) on (1/s − 1); the old
+    # law answers 1/s times the thesis row at every frequency
+    alpha = -math.expm1(-DT / tau)
+    for freq in (5.0, 10.0):
+        thesis = _sine_response(None, freq, axis)
+        low_pass = alpha / (1.0 - (1.0 - alpha) * np.exp(-2j * math.pi * freq * DT))
+        band = abs(1.0 + (1.0 / floor - 1.0) * low_pass)
+        assert _sine_response(OFF, freq, axis) == pytest.approx(thesis / floor, rel=1e-3)
+        assert _sine_response(BAND, freq, axis) == pytest.approx(thesis * band, rel=1e-3)
+        assert band - 1.0 < 0.3 * (1.0 / floor - 1.0)  # most of the old law's excess gain gone
+
+
+@pytest.mark.parametrize("variable", [OFF, BAND], ids=["all-frequencies", "light-band"])
+def test_the_law_at_rest_and_at_the_thesis_damping_is_the_constant_step_to_the_bit(
+    variable: dict[str, object],
+) -> None:
+    params = _params(**variable)
+    const, var = TwoMassAdmittance(params), TwoMassAdmittance(params)
+    law = VariableAdmittance(params)
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        f = np.array([0.6, 0.3, 0.0, 0.0, 0.0, 0.05]) + rng.normal(0.0, 0.05, 6)
+        a = const.step(f, np.zeros(3), DT)
+        b = law.step(var, f, np.zeros(3), DT)
+        assert np.array_equal(a.twist_base_des, b.twist_base_des)
+        assert np.array_equal(const.state.twist_ee_rel, var.state.twist_ee_rel)
+    assert law.intent_level == 1.0 and not law.light_actuator.any()
+
+
+def test_a_refused_step_is_the_thesis_step_and_the_band_restarts_from_zero() -> None:
+    # a small tank under a strong pull: the tank runs down and refuses; that step is the thesis
+    # step (no actuator), and the next steps start the actuator from zero, not from its old value
+    params = AdmittanceParams(
+        stiffness=(0.0, 0.0, 500.0, 500.0, 500.0, 0.0),
+        variable=VariableAdmittanceParams(
+            tank_initial_j=0.3, tank_min_j=0.1, tank_max_j=0.3, harvest_fraction=0.0,
+            obstacle_force_n=1e3, **BAND,  # type: ignore[arg-type]
+        ),
+    )
+    adm, const = TwoMassAdmittance(params), TwoMassAdmittance(params)
+    law = VariableAdmittance(params)
+    pull = np.array([6.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    drive = np.array([4.0, 0.0, 0.0])
+    refusals = 0
+    prev = 0.0
+    for _ in range(600):
+        const.set_state(adm.state)
+        thesis = const.step(pull, drive, DT).twist_base_des
+        res = law.step(adm, pull, drive, DT, None, np.array([0.8, 0.0, 0.0]))
+        light = float(law.light_actuator[0])
+        if law.intent_level == 1.0 and prev > 0.0:  # refused this step
+            refusals += 1
+            assert light == 0.0 and np.array_equal(res.twist_base_des, thesis)
+        assert law.tank_energy_j >= params.variable.tank_min_j - 1e-12
+        # the actuator moves by at most α of its input per step (no jump back to an old value)
+        alpha = -math.expm1(-DT / BAND["light_band_time_s"][0])
+        assert light <= prev + alpha * (1.0 / 0.25 - 1.0) * 4.0 + 1e-9
+        prev = light
+    assert refusals >= 1
+
+
+def test_the_fall_window_rounds_the_fall_and_keeps_the_rise_of_the_short_window() -> None:
+    p = VariableAdmittanceParams(fall_window_s=0.6)
+    law = VariableAdmittance(AdmittanceParams(variable=p))
+    short = VariableAdmittance(AdmittanceParams(variable=dataclasses.replace(p, fall_window_s=0.0)))
+    pull, speed = np.array([6.0, 0.0]), np.array([0.8, 0.0])
+    falls, falls_short = [], []
+    for _ in range(400):
+        falls.append(law.smooth(law.schedule(pull, speed, DT), DT))
+        falls_short.append(short.smooth(short.schedule(pull, speed, DT), DT))
+    falls, falls_short = np.array(falls), np.array(falls_short)
+    assert falls[-1] == 0.0 and np.all(falls >= falls_short - 1e-12)  # lags the fall, reaches it
+    # the landing on the floor is rounded: the last steps of the fall shrink toward zero
+    # (the short window ends at nearly the full fall rate)
+    steps = -np.diff(falls)
+    last = np.flatnonzero(steps > 0.0)[-1]
+    assert steps[last] < 0.05 * DT / p.fall_time_s
+    steps_short = -np.diff(falls_short)
+    assert steps_short[np.flatnonzero(steps_short > 0.0)[-1]] > 0.15 * DT / p.fall_time_s
+    # a rise (the partner brakes) follows the short window: at the same time as without it
+    rises, rises_short = [], []
+    for _ in range(40):
+        rises.append(law.smooth(law.schedule(np.array([-3.0, 0.0]), speed, DT), DT))
+        rises_short.append(short.smooth(short.schedule(np.array([-3.0, 0.0]), speed, DT), DT))
+    np.testing.assert_allclose(rises, rises_short, atol=1e-12)
+    assert rises[-1] == 1.0
+    assert np.all(np.diff(rises) <= DT / p.rise_time_s + 1e-12)

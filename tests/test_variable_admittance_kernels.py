@@ -1,5 +1,6 @@
 """The scalar variable admittance (issue 16) equals the numpy law it replaced (tests/reference), to the
-bit, on seeded random pulls, pushes (the rail), obstacle levels, a draining tank and undamped axes."""
+bit, on seeded random pulls, pushes (the rail), obstacle levels, a draining tank and undamped axes
+(with the light band and the fall window off, the law the reference implements)."""
 
 from __future__ import annotations
 
@@ -26,7 +27,10 @@ CASES = [
 @pytest.mark.parametrize("case", range(len(CASES)))
 def test_the_scalar_law_equals_the_numpy_reference_to_the_bit(seed: int, case: int) -> None:
     rng = np.random.default_rng(seed)
-    params = AdmittanceParams(variable=VariableAdmittanceParams(**CASES[case]))  # type: ignore[arg-type]
+    # the reference is the law with the lightness at every frequency (light_band_time_s 0) and the
+    # fall followed over the short window only (fall_window_s 0)
+    off = {"light_band_time_s": (0.0, 0.0, 0.0), "fall_window_s": 0.0}
+    params = AdmittanceParams(variable=VariableAdmittanceParams(**off, **CASES[case]))  # type: ignore[arg-type]
     if seed % 3 == 2:  # an undamped base axis has nothing to scale
         params = dataclasses.replace(params, damping_base=(20.0, 10.0, 0.0, 0.0, 0.0, 4.0))
     ours, ref = VariableAdmittance(params), ReferenceAdmittance(params)

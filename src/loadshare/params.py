@@ -365,7 +365,9 @@ class VariableAdmittanceParams:
 
     The base damping on x, y, yaw falls from ``damping_base`` (the thesis value) toward
     ``damping_min_fraction`` × that while the partner pulls along the motion, and returns when they brake or
-    reverse; the base mass scales with it, so M_base/D_base stays the thesis' (5, 10, 25 ms). An
+    reverse. The lowering acts below a cutoff per axis (``light_band_time_s``: a low-passed virtual
+    actuator on the thesis row, so above it the base has the thesis gains and M_base/D_base is the
+    thesis' 5, 10, 25 ms; 0 on an axis: at every frequency, the mass scaled with the damping). An
     energy tank (Ferraguti et al. 2013, 2019) pays for the lowered damping and keeps it passive.
     """
 
@@ -407,7 +409,22 @@ class VariableAdmittanceParams:
     level_window_s: float = param(
         0.05, "s", "the damping follows the level's moving average over this", ge=0.0
     )
+    fall_window_s: float = param(
+        0.6,
+        "s",
+        "a fall of the level is followed averaged over this longer window (a rise over "
+        "level_window_s); <= level_window_s: off",
+        ge=0.0,
+    )
     min_speed_mps: float = param(0.05, "m/s", "below this base speed the damping returns", ge=0.0)
+    light_band_time_s: Vec3 = param(
+        (0.08, 0.32, 0.32),
+        "s",
+        "on x, y, yaw the lowered damping acts through a first-order low-pass of this time "
+        "constant τ (cutoff 1/(2π τ): 2, 0.5, 0.5 Hz); above the cutoff the base row has the "
+        "thesis gains; 0: at every frequency",
+        ge=0.0,
+    )
     obstacle_force_n: float = param(
         0.5,
         "N",

@@ -51,14 +51,21 @@ b = 0.3 m at that pace the return takes 0.5 s.
 time-weighted): a moving average keeps the bounds and both rate limits, reaches a constant level
 exactly (at λ = 1 the thesis step to the bit), and takes out the staircase the field model's
 clearance, updated at the 40 Hz scan rate, puts on λ_obs near walls (a 2.5-step zig-zag of the
-damping and of the partner's force). The rate dP̃/dt is itself low-passed at ``power_filter_hz``:
+damping and of the partner's force). A fall is followed over the longer ``fall_window_s``
+(0.6 s): the applied level is the larger of the two means, so a rise (the safe direction) comes
+as fast as before while the fall's corners are rounded; the fall's end at the floor was a kink
+at the full fall rate, and 1/s, what the base answers per newton, changes fastest there (16× the
+rate at s = 1 for f = 0.25): the partner's speed and force rang at 2–3 Hz after it
+(``pace_straight``, 1.5–4.5 s). The rate dP̃/dt is itself low-passed at ``power_filter_hz``:
 taken raw, the ripple of P at the control rate reached the fall drive with a gain of about 12/s and
 closed a two-step limit cycle through the base (±0.15 N on the partner's force while the damping
 fell, ``pace_straight``).
 
-**The mass scales with the damping**: M_i(t) = s_i M_th,i with s_i = D_i/D_th,i, so the base's time
-constant M/D is held at the thesis value (5 ms on x, 10 ms on y, 25 ms on yaw; the "stated range"
-of the issue is this single point). Then (6.3) on a base axis,
+**The mass scales with the damping** (the law at every frequency, ``light_band_time_s`` 0; the
+light band below replaces this on the axes where τ > 0): M_i(t) = s_i M_th,i with
+s_i = D_i/D_th,i, so the base's time constant M/D is held at the thesis value (5 ms on x, 10 ms
+on y, 25 ms on yaw; the "stated range" of the issue is this single point). Then (6.3) on a base
+axis,
 
     s M_th ẇ = −s D_th w + u_b,   u_b = K e + D v + F_obs   (the drive of the base row)
 
@@ -71,6 +78,24 @@ added over the step under the thesis gains),
 
 The same X defines the step's equivalent held drive ū_b = D_th X / (1 − φ).
 
+**The light band** (issue 14, the force above 2 Hz). The law above lowers the damping at every
+frequency, and the base rows are damping-dominated up to D/M = 40–200 rad/s, so the base answers
+the force sensor's noise 1/s times more (4× on x and y): the partner's hand turned that into
+force above 2 Hz (``hf_force_rms_n`` 1.2× the constant gains' on ``pace_straight``). With
+``light_band_time_s`` τ > 0 on an axis the lightness is a low-band actuator on the thesis row
+instead:
+
+    M_th ẇ = −D_th w + u_b + f̃,   τ df̃/dt = (1/s − 1) u_b − f̃      (s < 1)
+
+(stepped exactly for the held input: f̃ ← f̃ + α ((1/s − 1) u_b − f̃), α = 1 − exp(−h/τ), f̃ then
+held over the step). Below the cutoff 1/(2π τ) the base has the damping s D_th as before; above
+it the thesis response, (1 + (1/s − 1)/(1 + jωτ))/(M_th jω + D_th). The mass is no longer
+scaled: the base's time constant is the thesis M_th/D_th (5, 10, 25 ms) at high frequency, and
+the lightness itself arrives with τ (defaults 0.08 s on x, 0.32 s on y and yaw: 2, 0.5, 0.5 Hz).
+A scale s > 1 (the push rail) acts at once, as before (the row s M ẇ = −s D w + u_b: its
+stability analysis below is quasi-static), and f̃'s input is 0 there (what it holds decays with
+τ). τ = 0 on every axis is the law above, step for step.
+
 **The tank** (passivity guard). Write the variable row as the thesis row plus a virtual actuator,
 M_th ẇ = −D_th w + u_b + f_a with f_a = (1/s − 1) u_b, whose power is P_a = f_a w. The tank T
 stores a share σ (``harvest_fraction``) of the thesis damper's dissipation and pays for P_a:
@@ -80,11 +105,17 @@ stores a share σ (``harvest_fraction``) of the thesis damper's dissipation and 
 Then d/dt(½ M_th w² + T) = u_b w − (1 − σ) D_th w² ≤ u_b w: with T ≥ 0, the energy the base can
 ever give back through its drive port is at most its initial store ½ M_th w(0)² + T(0). Per step
 the integrals ∫w dt and ∫w² dt are computed in closed form for the held drive (w relaxes
-exponentially to w∞ = ū_b/(s D_th)), so the discrete balance is exact. The damping may only be
-below the thesis value while the tank holds energy: a step whose injection would take T below
-``tank_min_j`` is taken with s = 1 (all three axes back at D_th, λ = 1), where P_a = 0 and the tank
-only fills. The tank is capped at ``tank_max_j`` (the rest is dissipated). Its level is recorded
-(``tank_energy_j``) and its minimum is a run metric.
+exponentially to w∞ = ū_b/(s D_th)), so the discrete balance is exact. The balance holds for any
+actuator the tank pays for: with the light band, f_a = f̃ (plus the rail's (1/s − 1) u_b), the
+tank pays Ṫ = σ D_th w² − f_a w, and the step's integrals are the thesis row's (s = 1) under the
+held drive u_b + f_a. The damping may only be below the thesis value while the tank holds
+energy: a step whose injection would take T below ``tank_min_j`` is taken with s = 1 (all three
+axes back at D_th, λ = 1), where P_a = 0 and the tank only fills (with the light band: f̃ = 0
+for that step and the filter's state set to 0, so the refused actuator is not offered again at
+the next step; λ restarts at 1, where f̃'s input is 0, so it grows again from 0 without a jump;
+the refused step itself drops f̃ at once, as the law without the band drops s to 1). The tank is
+capped at ``tank_max_j`` (the rest is dissipated). Its level is recorded (``tank_energy_j``) and
+its minimum is a run metric.
 
 **The push rail** (yaw stability under a push). When the partner walks back toward the robot and
 pushes the board (F_ext,x < −``push_engage_force_n`` in base axes while the virtual base backs
@@ -134,7 +165,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from loadshare._variable_admittance_kernels import axis_integrals, variable_base_step
+from loadshare._variable_admittance_kernels import (
+    axis_integrals,
+    variable_base_step,
+    variable_base_step_band,
+)
 from loadshare.admittance import BASE_AXES, AdmittanceResult, TwoMassAdmittance
 from loadshare.arrays import FloatArray
 from loadshare.params import AdmittanceParams, ControllerParams, VariableAdmittanceParams
@@ -265,6 +300,10 @@ class VariableAdmittance:
         """Use new parameters (a runtime change); the intent level and the tank carry over."""
         p = params.variable
         self._p = p
+        if hasattr(self, "_window"):
+            self._resum()  # a runtime change: the window's sums afresh
+        self._tau = np.asarray(p.light_band_time_s, dtype=np.float64)
+        self._band_on = bool(np.any(self._tau > 0.0))
         idx = list(BASE_AXES)
         self._d_th = np.asarray(params.damping_base, dtype=np.float64)[idx]
         self._m_th = np.asarray(params.mass_base, dtype=np.float64)[idx]
@@ -286,7 +325,9 @@ class VariableAdmittance:
         self._rail: FloatArray | None = None
         self._last_scale = np.ones(3)
         self._window: deque[tuple[float, float]] = deque()  # (h, λ) of the last level_window_s
+        self._sums = (0.0, 0.0, 0)  # Σh, Σhλ over the window (with fall_window_s) and steps since
         self._applied = 1.0
+        self._band = np.zeros(3)  # f̃ per base axis: the light band's filter state
 
     @property
     def intent_level(self) -> float:
@@ -307,13 +348,46 @@ class VariableAdmittance:
         """
         window = self._window
         window.append((h, lam))
-        total = sum(step for step, _ in window)
-        while len(window) > 1 and total - window[0][0] >= self._p.level_window_s - 1e-12:
-            total -= window.popleft()[0]
-        self._applied = sum(step * level for step, level in window) / sum(
-            step for step, _ in window
-        )
+        short_s, fall_s = self._p.level_window_s, self._p.fall_window_s
+        if fall_s <= short_s:
+            total = sum(step for step, _ in window)
+            while len(window) > 1 and total - window[0][0] >= short_s - 1e-12:
+                total -= window.popleft()[0]
+            self._applied = sum(step * level for step, level in window) / sum(
+                step for step, _ in window
+            )
+            return self._applied
+        # a fall is followed over the longer window (its corners rounded), a rise over the short
+        # one (the newest entries): the larger of the two means. The long window holds 300 steps
+        # at 500 Hz, so its sums run along (resummed exactly every 4096 steps and on a change)
+        self._sums = (self._sums[0] + h, self._sums[1] + h * lam, self._sums[2] + 1)
+        if self._sums[2] >= 4096:
+            self._resum()
+        while len(window) > 1 and self._sums[0] - window[0][0] >= fall_s - 1e-12:
+            step, level = window.popleft()
+            self._sums = (self._sums[0] - step, self._sums[1] - step * level, self._sums[2])
+        weight = level_sum = 0.0
+        for step, level in reversed(window):
+            if weight > 0.0 and weight >= short_s - 1e-12:
+                break
+            weight += step
+            level_sum += step * level
+        short = level_sum / weight
+        long = self._sums[1] / self._sums[0]
+        # the short mean exactly where the two agree (a constant level: 1 is the thesis to the bit)
+        self._applied = short if long - short <= 1e-12 else min(1.0, long)
         return self._applied
+
+    def _resum(self) -> None:
+        """The long window's running sums (Σh, Σhλ, steps since) summed afresh from the window."""
+        self._sums = (sum(step for step, _ in self._window),
+                      sum(step * level for step, level in self._window), 0)
+
+    @property
+    def light_actuator(self) -> FloatArray:
+        """(3,) f̃, the low-band actuator the last step applied on x, y, yaw [N, N, N·m] (zeros
+        when ``light_band_time_s`` is 0 on every axis: the lightness is then at every frequency)."""
+        return self._band.copy()
 
     @property
     def tank_energy_j(self) -> float:
@@ -443,15 +517,26 @@ class VariableAdmittance:
         level = self.smooth(lam, h)
         # a compiled step on the three base axes: φ = exp(−h D/M), the drive's held input, the
         # scale, the tank's balance (or the thesis step when the tank cannot pay) and the new twist
-        w1, s, port, harvest, injection, kinetic, refused = variable_base_step(
-            w0, res.twist_base_des, h, self._active, self._d_th, self._m_th, self._f_min,
-            self._push_scale, level, self._rail is not None, self._tank_j, self._p.tank_min_j,
-            self._p.harvest_fraction)
+        tau = self._tau
+        if self._band_on:
+            alpha = np.where(tau > 0.0, -np.expm1(-h / np.where(tau > 0.0, tau, 1.0)), 1.0)
+            w1, s, port, harvest, injection, kinetic, refused, self._band = (
+                variable_base_step_band(
+                    w0, res.twist_base_des, h, self._active, self._d_th, self._m_th,
+                    self._f_min, self._push_scale, level, self._rail is not None, self._tank_j,
+                    self._p.tank_min_j, self._p.harvest_fraction, alpha, self._band))
+        else:
+            self._band = np.zeros(3)
+            w1, s, port, harvest, injection, kinetic, refused = variable_base_step(
+                w0, res.twist_base_des, h, self._active, self._d_th, self._m_th, self._f_min,
+                self._push_scale, level, self._rail is not None, self._tank_j,
+                self._p.tank_min_j, self._p.harvest_fraction)
         balance = TankStep(port, harvest, injection, kinetic)
         if refused:
             self._lam = self._applied = 1.0
             self._window.clear()
             self._window.append((h, 1.0))
+            self._resum()
         self._tank_j = min(
             self._p.tank_max_j, self._tank_j + balance.harvest_j - balance.injection_j
         )
