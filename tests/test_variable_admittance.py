@@ -28,7 +28,7 @@ from loadshare.variable_admittance import (
 )
 
 DT = 0.01
-BAND = {"light_band_time_s": (0.08, 0.32, 0.32)}  # the defaults: 2, 0.5, 0.5 Hz
+BAND = {"light_band_time_s": (0.12, 0.32, 0.32)}  # the defaults: 1.3, 0.5, 0.5 Hz
 OFF = {"light_band_time_s": (0.0, 0.0, 0.0), "fall_window_s": 0.0}  # at every frequency, no rounding
 
 

@@ -418,10 +418,10 @@ class VariableAdmittanceParams:
     )
     min_speed_mps: float = param(0.05, "m/s", "below this base speed the damping returns", ge=0.0)
     light_band_time_s: Vec3 = param(
-        (0.08, 0.32, 0.32),
+        (0.12, 0.32, 0.32),
         "s",
         "on x, y, yaw the lowered damping acts through a first-order low-pass of this time "
-        "constant τ (cutoff 1/(2π τ): 2, 0.5, 0.5 Hz); above the cutoff the base row has the "
+        "constant τ (cutoff 1/(2π τ): 1.3, 0.5, 0.5 Hz); above the cutoff the base row has the "
         "thesis gains; 0: at every frequency",
         ge=0.0,
     )

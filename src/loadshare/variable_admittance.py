@@ -91,7 +91,7 @@ instead:
 held over the step). Below the cutoff 1/(2π τ) the base has the damping s D_th as before; above
 it the thesis response, (1 + (1/s − 1)/(1 + jωτ))/(M_th jω + D_th). The mass is no longer
 scaled: the base's time constant is the thesis M_th/D_th (5, 10, 25 ms) at high frequency, and
-the lightness itself arrives with τ (defaults 0.08 s on x, 0.32 s on y and yaw: 2, 0.5, 0.5 Hz).
+the lightness itself arrives with τ (defaults 0.12 s on x, 0.32 s on y and yaw: 1.3, 0.5, 0.5 Hz).
 A scale s > 1 (the push rail) acts at once, as before (the row s M ẇ = −s D w + u_b: its
 stability analysis below is quasi-static), and f̃'s input is 0 there (what it holds decays with
 τ). τ = 0 on every axis is the law above, step for step.
