@@ -110,7 +110,7 @@ def variable_base_step(w0: FloatArray, thesis: FloatArray, h: float, active: np.
 def variable_base_step_band(w0: FloatArray, thesis: FloatArray, h: float, active: np.ndarray,
                             damping: FloatArray, mass: FloatArray, f_min: FloatArray,
                             push_scale: FloatArray, level: float, on_rail: bool, tank_j: float,
-                            tank_min_j: float, harvest_fraction: float, alpha: FloatArray,
+                            tank_min_j: float, harvest_fraction: float, tau: FloatArray,
                             band: FloatArray
                             ) -> tuple[FloatArray, FloatArray, float, float, float, float, bool,
                                        FloatArray]:  # pragma: no cover (compiled)
@@ -131,8 +131,8 @@ def variable_base_step_band(w0: FloatArray, thesis: FloatArray, h: float, active
     again without a jump).
 
     Args:
-        as :func:`variable_base_step`, and alpha: (3,) the filter's gain per step (1: no filter);
-        band: (3,) f̃ before the step [N, N·m].
+        as :func:`variable_base_step`, and tau: (3,) the filter's time constant τ per axis [s]
+        (0: no filter, α = 1); band: (3,) f̃ before the step [N, N·m].
 
     Returns:
         (w1, s, port, harvest, injection, kinetic, refused, f̃ (3,) after the step: the low-band
@@ -160,7 +160,8 @@ def variable_base_step_band(w0: FloatArray, thesis: FloatArray, h: float, active
             light[i] = 0.0
             continue
         target = (1.0 / s[i] - 1.0) * u[i] if s[i] < 1.0 else 0.0
-        light[i] = light[i] + alpha[i] * (target - light[i])
+        alpha = -math.expm1(-h / tau[i]) if tau[i] > 0.0 else 1.0  # np.expm1's libm call
+        light[i] = light[i] + alpha * (target - light[i])
         if s[i] < 1.0 or light[i] != 0.0:
             lightening = True
         held[i] = (u[i] / s[i] if s[i] > 1.0 else u[i]) + light[i]

@@ -44,8 +44,9 @@ field model's lateral forces swing it (lateral oscillation RMS 0.078 m/s in ``pa
 against 0.0013 m/s with the constant gains, measured), so the lightness is for free floor. The
 band is there because a step at d_on, taken at the rise rate while walking into the corridor at
 0.6 m/s, quadrupled the damping in 0.15 s: the base lost a third of its speed at once and the
-hand force jolted (91 % of the force power above 2 Hz of ``pace_passage``, seed 0); over
-b = 0.3 m at that pace the return takes 0.5 s.
+hand force jolted (session 5 put 91 % of ``pace_passage``'s force power above 2 Hz, seed 0,
+there, with a metric that also charged a run for the seam between its ends, fixed in session 8:
+the jolt was real, the share not remeasured); over b = 0.3 m at that pace the return takes 0.5 s.
 
 **The applied level.** The damping follows λ averaged over the last ``level_window_s`` (50 ms,
 time-weighted): a moving average keeps the bounds and both rate limits, reaches a constant level
@@ -517,14 +518,12 @@ class VariableAdmittance:
         level = self.smooth(lam, h)
         # a compiled step on the three base axes: φ = exp(−h D/M), the drive's held input, the
         # scale, the tank's balance (or the thesis step when the tank cannot pay) and the new twist
-        tau = self._tau
         if self._band_on:
-            alpha = np.where(tau > 0.0, -np.expm1(-h / np.where(tau > 0.0, tau, 1.0)), 1.0)
             w1, s, port, harvest, injection, kinetic, refused, self._band = (
                 variable_base_step_band(
                     w0, res.twist_base_des, h, self._active, self._d_th, self._m_th,
                     self._f_min, self._push_scale, level, self._rail is not None, self._tank_j,
-                    self._p.tank_min_j, self._p.harvest_fraction, alpha, self._band))
+                    self._p.tank_min_j, self._p.harvest_fraction, self._tau, self._band))
         else:
             self._band = np.zeros(3)
             w1, s, port, harvest, injection, kinetic, refused = variable_base_step(
