@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -28,6 +29,8 @@ from loadshare.variable_admittance import (
 )
 
 DT = 0.01
+_M_TH = np.array([0.1, 0.1, 0.1])  # the thesis base mass on x, y, yaw
+_D_TH = np.array([20.0, 10.0, 4.0])  # and damping
 BAND = {"light_band_time_s": (0.12, 0.32, 0.32)}  # the defaults: 1.3, 0.5, 0.5 Hz
 OFF = {"light_band_time_s": (0.0, 0.0, 0.0), "fall_window_s": 0.0}  # at every frequency, no rounding
 
@@ -246,58 +249,83 @@ def test_step_integrals_match_an_independent_integration() -> None:
 
 def _drive_law(
     adm_params: AdmittanceParams, forces: np.ndarray, drives: np.ndarray
-) -> tuple[VariableAdmittance, list[np.ndarray], list[float], list[np.ndarray], list[float]]:
-    """Run the law on a real admittance; return the scales, tank levels, states and port energy."""
+) -> tuple[list[np.ndarray], list[float], list[np.ndarray], list[np.ndarray]]:
+    """Run the law on a real admittance; return per step the scales, tank levels, base states
+    (from rest) and the light band's actuator f̃."""
     adm = TwoMassAdmittance(adm_params)
     law = VariableAdmittance(adm_params)
-    scales, tank, states, port = [], [law.tank_energy_j], [np.zeros(3)], []
+    scales, tank, states, applied = [], [law.tank_energy_j], [np.zeros(3)], []
     for f, u in zip(forces, drives, strict=True):
         law.step(adm, f, u, DT)
-        scales.append(law.damping_base / np.array([20.0, 10.0, 4.0]))
+        scales.append(law.damping_base / _D_TH)
         tank.append(law.tank_energy_j)
         states.append(adm.state.twist_base[[0, 1, 5]].copy())
-        port.append(law.last_balance.port_j)
-    return law, scales, tank, states, port
+        applied.append(law.light_actuator)
+    return scales, tank, states, applied
+
+
+def _balance_params(**variable: object) -> AdmittanceParams:
+    """The tank-balance tests' gains: no base spring (K = 0 on x, y, rz), a tank that never fills
+    up, and the obstacle rule out of reach (the held drive enters as F_obs)."""
+    return AdmittanceParams(
+        stiffness=(0.0, 0.0, 500.0, 500.0, 500.0, 0.0),
+        variable=VariableAdmittanceParams(
+            tank_max_j=1e6, tank_initial_j=3.0, obstacle_force_n=1e3, **variable  # type: ignore[arg-type]
+        ),
+    )
+
+
+def _compare_with_an_integration(
+    rhs_of_step: Callable[[int], Callable[[float, np.ndarray], np.ndarray]],
+    states: list[np.ndarray], tank: list[float],
+) -> None:
+    """Integrate z = (w, T) from rest and a 3 J tank, step k with ``rhs_of_step(k)`` (solve_ivp,
+    1e-10), and compare every step's base twist and tank level with the law's."""
+    y = np.concatenate([np.zeros(3), [3.0]])
+    for k in range(len(states) - 1):
+        y = solve_ivp(rhs_of_step(k), (0.0, DT), y, rtol=1e-10, atol=1e-12).y[:, -1]
+        np.testing.assert_allclose(y[:3], states[k + 1], rtol=1e-6, atol=1e-9)
+        assert y[3] == pytest.approx(tank[k + 1], rel=1e-6, abs=1e-9)
+
+
+def _pull_then_pull_back(n: int = 400) -> tuple[np.ndarray, np.ndarray]:
+    """Seeded inputs of the tank-balance tests: (n, 6) F_ext, a pull along +x with noise (the law
+    engages), and (n, 3) held drives entering as F_obs, along +x, then back from step 300 (the
+    damping returns)."""
+    rng = np.random.default_rng(1)
+    forces = np.zeros((n, 6))
+    forces[:, 0] = 6.0 + rng.normal(0.0, 0.3, n)
+    forces[:, 1] = rng.normal(0.0, 0.3, n)
+    drives = np.column_stack(
+        [4.0 + rng.normal(0.0, 0.3, n), rng.normal(0.0, 0.3, n), rng.normal(0.0, 0.1, n)]
+    )
+    drives[300:, 0] = -3.0
+    return forces, drives
 
 
 def test_tank_energy_balance_matches_an_independent_integration() -> None:
     # The lightness at every frequency (light_band_time_s 0; the light band: the test below).
     # No base spring (K = 0 on x, y, rz; D = 0): the base rows are driven by the held F_obs alone,
     # so the continuous system is exactly  s M ẇ = −s D w + F_obs,  Ṫ = σ D w² − (1/s − 1) F_obs w.
-    adm_params = AdmittanceParams(
-        stiffness=(0.0, 0.0, 500.0, 500.0, 500.0, 0.0),
-        # the held drive enters as F_obs: the obstacle rule is set out of reach here
-        variable=VariableAdmittanceParams(
-            tank_max_j=1e6, tank_initial_j=3.0, obstacle_force_n=1e3, **OFF  # type: ignore[arg-type]
-        ),
-    )
-    rng = np.random.default_rng(1)
-    n = 400
-    forces = np.zeros((n, 6))
-    forces[:, 0] = 6.0 + rng.normal(0.0, 0.3, n)  # a pull along +x with noise: the law engages
-    forces[:, 1] = rng.normal(0.0, 0.3, n)
-    drives = np.column_stack(
-        [4.0 + rng.normal(0.0, 0.3, n), rng.normal(0.0, 0.3, n), rng.normal(0.0, 0.1, n)]
-    )
-    drives[300:, 0] = -3.0  # then a pull back: the damping returns
-    _, scales, tank, states, _ = _drive_law(adm_params, forces, drives)
+    adm_params = _balance_params(**OFF)
+    forces, drives = _pull_then_pull_back()
+    scales, tank, states, _ = _drive_law(adm_params, forces, drives)
     assert min(s.min() for s in scales) < 0.5  # the damping did fall
-    m = np.array([0.1, 0.1, 0.1])
-    d = np.array([20.0, 10.0, 4.0])
+    m, d = _M_TH, _D_TH
     sigma = adm_params.variable.harvest_fraction
-    y = np.concatenate([np.zeros(3), [3.0]])
-    for k in range(n):
+
+    def rhs_of_step(k: int) -> Callable[[float, np.ndarray], np.ndarray]:
         s, u = scales[k], drives[k]
 
-        def rhs(_t: float, z: np.ndarray, s: np.ndarray = s, u: np.ndarray = u) -> np.ndarray:
+        def rhs(_t: float, z: np.ndarray) -> np.ndarray:
             w = z[:3]
             return np.concatenate(
                 [(u - s * d * w) / (s * m), [np.sum(sigma * d * w * w - (1 / s - 1) * u * w)]]
             )
 
-        y = solve_ivp(rhs, (0.0, DT), y, rtol=1e-10, atol=1e-12).y[:, -1]
-        np.testing.assert_allclose(y[:3], states[k + 1], rtol=1e-6, atol=1e-9)
-        assert y[3] == pytest.approx(tank[k + 1], rel=1e-6, abs=1e-9)
+        return rhs
+
+    _compare_with_an_integration(rhs_of_step, states, tank)
 
 
 @pytest.mark.parametrize("variable", [OFF, BAND, {}], ids=["all-frequencies", "light-band", "defaults"])
@@ -456,48 +484,26 @@ def _band_filter(scales: list[np.ndarray], drives: np.ndarray, tau: np.ndarray) 
 def test_tank_energy_balance_of_the_light_band_matches_an_independent_integration() -> None:
     # As above, with the lightness only in the low band: the continuous system is the thesis row
     # plus the held low-band actuator, M ẇ = −D w + F_obs + f̃,  Ṫ = σ D w² − f̃ w.
-    adm_params = AdmittanceParams(
-        stiffness=(0.0, 0.0, 500.0, 500.0, 500.0, 0.0),
-        variable=VariableAdmittanceParams(
-            tank_max_j=1e6, tank_initial_j=3.0, obstacle_force_n=1e3, **BAND  # type: ignore[arg-type]
-        ),
-    )
-    rng = np.random.default_rng(1)
-    n = 400
-    forces = np.zeros((n, 6))
-    forces[:, 0] = 6.0 + rng.normal(0.0, 0.3, n)
-    forces[:, 1] = rng.normal(0.0, 0.3, n)
-    drives = np.column_stack(
-        [4.0 + rng.normal(0.0, 0.3, n), rng.normal(0.0, 0.3, n), rng.normal(0.0, 0.1, n)]
-    )
-    drives[300:, 0] = -3.0
-    adm = TwoMassAdmittance(adm_params)
-    law = VariableAdmittance(adm_params)
-    scales, tank, states, applied = [], [law.tank_energy_j], [np.zeros(3)], []
-    for f, u in zip(forces, drives, strict=True):
-        law.step(adm, f, u, DT)
-        scales.append(law.damping_base / np.array([20.0, 10.0, 4.0]))
-        tank.append(law.tank_energy_j)
-        states.append(adm.state.twist_base[[0, 1, 5]].copy())
-        applied.append(law.light_actuator)
+    adm_params = _balance_params(**BAND)
+    forces, drives = _pull_then_pull_back()
+    scales, tank, states, applied = _drive_law(adm_params, forces, drives)
     assert min(s.min() for s in scales) < 0.5  # the damping did fall
     expected = _band_filter(scales, drives, np.array(BAND["light_band_time_s"]))
     np.testing.assert_allclose(np.array(applied), np.array(expected), rtol=1e-9, atol=1e-9)
     assert max(abs(a[0]) for a in applied) > 1.0  # the actuator did act
-    m = np.array([0.1, 0.1, 0.1])
-    d = np.array([20.0, 10.0, 4.0])
+    m, d = _M_TH, _D_TH
     sigma = adm_params.variable.harvest_fraction
-    y = np.concatenate([np.zeros(3), [3.0]])
-    for k in range(n):
+
+    def rhs_of_step(k: int) -> Callable[[float, np.ndarray], np.ndarray]:
         u, fa = drives[k], expected[k]
 
-        def rhs(_t: float, z: np.ndarray, u: np.ndarray = u, fa: np.ndarray = fa) -> np.ndarray:
+        def rhs(_t: float, z: np.ndarray) -> np.ndarray:
             w = z[:3]
             return np.concatenate([(u + fa - d * w) / m, [np.sum(sigma * d * w * w - fa * w)]])
 
-        y = solve_ivp(rhs, (0.0, DT), y, rtol=1e-10, atol=1e-12).y[:, -1]
-        np.testing.assert_allclose(y[:3], states[k + 1], rtol=1e-6, atol=1e-9)
-        assert y[3] == pytest.approx(tank[k + 1], rel=1e-6, abs=1e-9)
+        return rhs
+
+    _compare_with_an_integration(rhs_of_step, states, tank)
 
 
 def _sine_response(variable: dict[str, object] | None, freq_hz: float, axis: int) -> float:
