@@ -294,15 +294,15 @@ class VariableAdmittance:
     """
 
     def __init__(self, params: AdmittanceParams) -> None:
-        self.set_params(params)
+        self._p = params.variable  # (reset reads the tank's initial level)
         self.reset()
+        self.set_params(params)
 
     def set_params(self, params: AdmittanceParams) -> None:
         """Use new parameters (a runtime change); the intent level and the tank carry over."""
         p = params.variable
         self._p = p
-        if hasattr(self, "_window"):
-            self._resum()  # a runtime change: the window's sums afresh
+        self._resum()  # the long window's sums afresh (kept only while fall_window_s is on)
         self._tau = np.asarray(p.light_band_time_s, dtype=np.float64)
         self._band_on = bool(np.any(self._tau > 0.0))
         idx = list(BASE_AXES)
