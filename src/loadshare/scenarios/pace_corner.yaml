@@ -1,6 +1,8 @@
 # Issue 14: the corner course of `corner` (2 m wide corridor, 90-degree left turn, thesis 7.2.2)
 # walked at 0.8 m/s, with minimum-jerk start and stop (1 s each) and a hand drawn per seed (± 20 %),
-# force limit 60 N. Default obstacle model (`field`) and safety layer (on).
+# force limit 60 N. The partner turns the corner on a 0.6 m arc, as a person does (session 10; the
+# thesis' `corner` keeps the sharp polyline, whose turn steps the hand's force by about 20 N in one
+# control period). Default obstacle model (`field`) and safety layer (on).
 description: "The corner course at 0.8 m/s, by a leader with a minimum-jerk gait (issue 14)."
 duration_s: 40.0
 robot:
@@ -23,6 +25,7 @@ human:
   stop_time_s: 1.0
   stiffness_spread: 0.2
   damping_spread: 0.2
+  turn_radius_m: 0.6
   waypoints_m: [[6.7, -0.6], [6.7, 4.0], [6.0, 8.0]]
 success:
   region: {x_m: [5.0, 7.0], y_m: [3.0, 9.0]}

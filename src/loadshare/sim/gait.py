@@ -21,6 +21,18 @@ that far before it. The intent profiles (``intent`` of the leader):
   ``hesitation_s``, with minimum-jerk transitions of ``hesitation_ramp_s``.
 
 With ``accel_time_s = stop_time_s = 0`` the speed steps (the original leader).
+
+Corners (``turn_radius_m`` of the leader, :func:`round_corners`). A polyline turns its walker's
+velocity in one instant: at a right-angle corner walked at 0.8 m/s the body velocity changes by
+0.8·√2 = 1.13 m/s in one control period, and the hand's damper (20 N·s/m) puts a 23 N step into
+the force on the board. A person turns on an arc instead. With ``turn_radius_m`` = r > 0 every
+corner that is not a stop is replaced by the circular arc of radius r tangent to both legs: it
+starts a tangent length ``r·tan(θ/2)`` before the corner (θ the turn angle) and ends as far after
+it. Where that length exceeds half of either leg it is cut to that half and the radius shrinks to
+match, so consecutive arcs never overlap. The arc is walked as a polyline of chords no longer than
+``ARC_STEP_M``, which a walker at 1 m/s covers in two control periods (the velocity then turns
+by at most ``ARC_STEP_M / r`` rad at a time). A stop keeps its corner: the partner stands there
+and turns on the spot. At r = 0 the path is the waypoints, as before.
 """
 
 from __future__ import annotations
@@ -31,6 +43,69 @@ import numpy as np
 
 INTENTS = ("steady", "stop_and_go", "reversing", "hesitant")
 STOP_DISTANCE_FACTOR = 8.0 / 15.0  # distance of a minimum-jerk stop / (V T)
+ARC_STEP_M = 0.02  # [m] longest chord of a rounded corner
+
+
+def round_corners(
+    start_m: tuple[float, float],
+    points_m: np.ndarray,
+    stops: list[int],
+    radius_m: float,
+) -> tuple[np.ndarray, list[int]]:
+    """The walked path with each corner that is not a stop rounded on an arc (module docstring).
+
+    Args:
+        start_m: where the walker stands; the first leg runs from here to ``points_m[0]``.
+        points_m: (N, 2) waypoints [m].
+        stops: indices into ``points_m`` where the walker stops (their corners are kept).
+        radius_m: turn radius [m]; 0 returns the inputs unchanged.
+
+    Returns:
+        (M, 2) points and the stop indices into them.
+    """
+    pts = np.asarray(points_m, dtype=float)
+    if radius_m <= 0.0 or len(pts) < 2:
+        return pts, list(stops)
+    stop_set = set(stops)
+    prev = np.asarray(start_m, dtype=float)
+    out: list[np.ndarray] = []
+    index_of: list[int] = []
+    for i, p in enumerate(pts):
+        if i in stop_set or i == len(pts) - 1:
+            index_of.append(len(out))
+            out.append(p)
+            prev = p
+            continue
+        nxt = pts[i + 1]
+        leg_in, leg_out = p - prev, nxt - p
+        len_in, len_out = math.hypot(*leg_in), math.hypot(*leg_out)
+        if len_in < 1e-9 or len_out < 1e-9:
+            index_of.append(len(out))
+            out.append(p)
+            prev = p
+            continue
+        a, b = leg_in / len_in, leg_out / len_out
+        cross = a[0] * b[1] - a[1] * b[0]
+        theta = math.atan2(abs(cross), float(a @ b))  # turn angle in [0, π]
+        if theta < 1e-6 or theta > math.pi - 1e-6:  # straight on, or a reversal (no arc fits)
+            index_of.append(len(out))
+            out.append(p)
+            prev = p
+            continue
+        half = math.tan(0.5 * theta)
+        tangent_m = min(radius_m * half, 0.5 * len_in, 0.5 * len_out)
+        r = tangent_m / half
+        left = np.array([-a[1], a[0]]) if cross > 0.0 else np.array([a[1], -a[0]])
+        centre = p - tangent_m * a + r * left
+        phi0 = math.atan2(*(p - tangent_m * a - centre)[::-1])
+        sweep = theta if cross > 0.0 else -theta
+        n = max(1, math.ceil(r * theta / ARC_STEP_M))
+        index_of.append(len(out) + n // 2)
+        for k in range(n + 1):
+            phi = phi0 + sweep * k / n
+            out.append(centre + r * np.array([math.cos(phi), math.sin(phi)]))
+        prev = p
+    return np.array(out), [index_of[i] for i in stops]
 
 
 def min_jerk_start(sigma: float) -> float:

@@ -25,7 +25,9 @@ leader
     and stops (``accel_time_s``, ``stop_time_s``; :mod:`loadshare.sim.gait`). With
     ``stiffness_spread``/``damping_spread`` > 0 the hand's spring and damper are drawn per run,
     uniformly within ± that fraction, from the run's seeded generator (a person's arm is not a
-    constant); at 0 nothing is drawn and the noise stream is unchanged.
+    constant); at 0 nothing is drawn and the noise stream is unchanged. With ``turn_radius_m`` > 0
+    they turn a corner on an arc of that radius rather than on the spot
+    (:func:`loadshare.sim.gait.round_corners`).
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ import numpy as np
 from loadshare.arrays import FloatArray
 from loadshare.errors import ParameterError
 from loadshare.params import Vec3, require_choice, require_scalar, require_vector
-from loadshare.sim.gait import INTENTS, Gait, hesitation_windows
+from loadshare.sim.gait import INTENTS, Gait, hesitation_windows, round_corners
 from loadshare.sim.schema import (
     key,
     non_negative,
@@ -164,6 +166,7 @@ class LeaderSpec:
     hesitation_ramp_s: float = 0.5  # [s] minimum-jerk transition into and out of a hesitation
     stiffness_spread: float = 0.0  # [-] hand stiffness drawn within ± this fraction (seeded)
     damping_spread: float = 0.0  # [-] hand damping drawn within ± this fraction (seeded)
+    turn_radius_m: float = 0.0  # [m] corners walked on an arc of this radius (0: sharp corners)
 
     model: str = field(default="leader", init=False)
 
@@ -228,13 +231,16 @@ def parse_human(data: object, prefix: str = "human") -> HumanSpec:
         "hesitation_ramp_s",
         "stiffness_spread",
         "damping_spread",
+        "turn_radius_m",
     )
     d = require_mapping(
         prefix, data, required=("model", "waypoints_m"), optional=(*names, "intent")
     )
     defaults = LeaderSpec()
     values: dict[str, float] = {}
-    non_neg = ("damping_nspm", "start_delay_s", "reach_m", "accel_time_s", "stop_time_s")
+    non_neg = (
+        "damping_nspm", "start_delay_s", "reach_m", "accel_time_s", "stop_time_s", "turn_radius_m"
+    )
     fractions = ("weight_share", "hesitation_factor")
     spreads = ("stiffness_spread", "damping_spread")
     for n in names:
@@ -413,6 +419,9 @@ class LeaderHuman:
             self._stops = list(range(n))
         else:
             self._stops = [n - 1]
+        wp, self._stops = round_corners(
+            (float(self._pos[0]), float(self._pos[1])), wp, self._stops, self.spec.turn_radius_m
+        )
         self._path = wp
         self._waypoints = [(float(x), float(y)) for x, y in wp]
         legs = np.hypot(*np.diff(wp, axis=0).T) if len(wp) > 1 else np.zeros(0)
