@@ -26,6 +26,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from loadshare._planar_transform_kernels import points_in_frame
 from loadshare.admittance import TwoMassAdmittance, equilibrium_pose_base, x_error_from_poses
 from loadshare.costmap import Costmap
 from loadshare.errors import InputError, ParameterError
@@ -487,7 +488,9 @@ class Controller:
         """Obstacle points for the safety filter (gathered per scan in odom), in base_link."""
         pts = self._filter_points_odom
         c, s = math.cos(pose_odom[2]), math.sin(pose_odom[2])
-        return (pts - pose_odom[:2]) @ np.array([[c, -s], [s, c]])
+        out = np.empty_like(pts)  # (pts − p) @ [[c, −s], [s, c]], numpy's rounding, compiled
+        points_in_frame(pts, float(pose_odom[0]), float(pose_odom[1]), c, -s, s, c, out)
+        return out
 
     def _gather_filter_points(self, known_odom: FloatArray) -> None:
         """The fused memory's points plus the latest scans' novel hits (safety/scan_points.py)."""

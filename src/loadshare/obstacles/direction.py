@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from loadshare._planar_transform_kernels import points_from_frame
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray
 from loadshare.obstacles._direction_kernels import (
@@ -162,8 +163,10 @@ class DirectionProposal:
         if not (self.params.include_board and board_pose_base is not None):
             return self._corners_list
         c, s = math.cos(board_pose_base[2]), math.sin(board_pose_base[2])
-        # (the product in numpy: BLAS rounds it, with fused multiply-adds, as it always did)
-        board = board_pose_base[:2] + self._board_local @ np.array([[c, s], [-s, c]])
+        # board_pose + board_local @ [[c, s], [−s, c]], rounded as numpy's product (compiled)
+        board = np.empty_like(self._board_local)
+        points_from_frame(self._board_local, float(board_pose_base[0]), float(board_pose_base[1]),
+                          c, s, -s, c, board)
         return self._corners_list + board.tolist()
 
     def update(self, pose_odom: ArrayLike, wrench_ext_base: ArrayLike, points_odom: ArrayLike, dt_s: float,

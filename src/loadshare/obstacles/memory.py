@@ -28,6 +28,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from loadshare._planar_transform_kernels import points_from_frame
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray, ScanInput
 from loadshare.obstacles._memory_kernels import (
@@ -327,7 +328,8 @@ class ObstacleMemory:
             return 0.0, 0.0
         pose = np.asarray(pose_odom, dtype=np.float64)
         c, s = math.cos(pose[2]), math.sin(pose[2])
-        xy = pose[:2] + cand @ np.array([[c, s], [-s, c]])
+        xy = np.empty_like(cand)  # pose + cand @ [[c, s], [−s, c]], numpy's rounding, compiled
+        points_from_frame(cand, float(pose[0]), float(pose[1]), c, s, -s, c, xy)
         known, never = unknown_counts(xy, self._known_win.res, self._known_win.origin, self._t_seen,
                                       self._occ_win.res, self._occ_win.origin, self._occ, float(t_s),
                                       float(self.params.free_memory_s))
@@ -396,7 +398,8 @@ class ObstacleMemory:
             return 0.0
         pose = np.asarray(pose_odom, dtype=np.float64)
         cp, sp = math.cos(pose[2]), math.sin(pose[2])
-        xy = pose[:2] + cand @ np.array([[cp, sp], [-sp, cp]])
+        xy = np.empty_like(cand)
+        points_from_frame(cand, float(pose[0]), float(pose[1]), cp, sp, -sp, cp, xy)
         unknown = self.is_never_seen(xy) if never_seen else ~self.is_known(xy, t_s)
         k = np.bincount(quadrant, weights=unknown.astype(np.float64), minlength=4)
         return float(np.max(k[n > 0] / n[n > 0]))

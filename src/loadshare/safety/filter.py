@@ -40,6 +40,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from loadshare._planar_transform_kernels import points_in_frame
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray, StatusCode
 from loadshare.params import LimitsParams, SafetyParams
@@ -213,7 +214,8 @@ class SafetyFilter:
         above, penetration = 0.5 * self.params.d_stop_m, -self.params.max_penetration_m
         table = np.empty((len(bodies), 8))
         radii = []
-        frames: list[tuple[int, FloatArray, FloatArray]] = []
+        # (body, cx, cy, and the rotation row by row)
+        frames: list[tuple[int, float, float, float, float, float, float]] = []
         for i, body in enumerate(bodies):
             hx, hy = body.half_extents_m
             cx, cy = body.center_xy_m
@@ -225,7 +227,7 @@ class SafetyFilter:
                         above if body.above_what_is_inside else penetration, 1.0 if moved else 0.0)
             if moved:
                 c, s = math.cos(yaw), math.sin(yaw)
-                frames.append((i, np.array((cx, cy)), np.array(((c, -s), (s, c)))))
+                frames.append((i, cx, cy, c, -s, s, c))
         self._radii = radii
         self._radius = max(radii)
         self._frames = frames
@@ -334,8 +336,8 @@ class SafetyFilter:
         body, decimated (see :class:`_Seen`), and the rows of those closer than ``influence_m`` at
         ``u_ref`` (None: no point is that close, or no ``u_ref``)."""
         local_all = np.empty((len(self.bodies), pts.shape[0], 2))
-        for i, center, rotation in self._frames:
-            np.matmul(pts - center, rotation, out=local_all[i])
+        for i, cx, cy, r00, r01, r10, r11 in self._frames:  # (pts − c) @ R, numpy's rounding
+            points_in_frame(pts, cx, cy, r00, r01, r10, r11, local_all[i])
         lim = self.limits
         has_prev = prev is not None
         clearance, seen_points, index, state, A, b = gather_rows(

@@ -1,0 +1,50 @@
+"""The compiled planar transforms round exactly as numpy's (N, 2) @ (2, 2) (issue 16)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from loadshare._planar_transform_kernels import points_from_frame, points_in_frame
+
+SIZES = (*range(1, 41), 100, 101, 1000, 1001, 3000, 3001)
+
+
+def _rotation(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+def test_points_in_and_from_a_frame_equal_numpy_to_the_bit_at_every_size() -> None:
+    rng = np.random.default_rng(16)
+    for n in SIZES:
+        for _ in range(20):
+            pts = rng.uniform(-12.0, 12.0, (n, 2))
+            origin = rng.uniform(-5.0, 5.0, 2)
+            R = _rotation(float(rng.uniform(-math.pi, math.pi)))
+            if rng.random() < 0.5:
+                R = R.T.copy()  # the other handedness used at some call sites
+            args = (float(origin[0]), float(origin[1]), *(float(v) for v in R.ravel()))
+            out = np.empty_like(pts)
+            points_in_frame(pts, *args, out)
+            assert np.array_equal(out, (pts - origin) @ R), n
+            points_from_frame(pts, *args, out)
+            assert np.array_equal(out, origin + pts @ R), n
+
+
+def test_the_transforms_are_rotations_about_the_origin() -> None:
+    # what the loops compute, independent of rounding: distances kept, a point mapped back
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-3.0, 3.0, (50, 2))
+    yaw = 0.7
+    R = _rotation(yaw)
+    there, back = np.empty_like(pts), np.empty_like(pts)
+    points_in_frame(pts, 1.0, -2.0, *(float(v) for v in R.ravel()), there)
+    points_from_frame(there, 1.0, -2.0, *(float(v) for v in R.T.ravel()), back)
+    assert np.allclose(back, pts, atol=1e-14)
+    assert np.allclose(np.hypot(*there.T), np.hypot(pts[:, 0] - 1.0, pts[:, 1] + 2.0), atol=1e-14)
+    # the unit x axis of the world seen from a frame turned by yaw: (cos yaw, −sin yaw)
+    one = np.empty((1, 2))
+    points_in_frame(np.array([[2.0, -2.0]]), 1.0, -2.0, *(float(v) for v in R.ravel()), one)
+    assert np.allclose(one[0], [math.cos(yaw), -math.sin(yaw)], atol=1e-15)
