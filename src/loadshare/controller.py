@@ -433,7 +433,9 @@ class Controller:
             points_base = self._obstacle_points_base(pose_odom)
             if safety.cover_board_and_arm:
                 points_base = self._cover_board_and_arm(T_base_grasp, points_base)
-            sres = self.safety_filter.filter(
+            # (the filter's input checks hold by construction here: a float64 (3,) twist, the
+            # (N, 2) points built above, the clamped dt, the limiter's finite last command)
+            sres = self.safety_filter.filter_checked(
                 ik.twist_base, points_base, dt_used, self.limiter.previous_twist
             )
             twist_safe, safety_scale = sres.twist_base, ik.scale * sres.scale

@@ -287,7 +287,15 @@ class SafetyFilter:
         if pts.ndim != 2 or pts.shape[1] != 2:
             raise InputError(f"points_base has shape {pts.shape}: must be (N, 2)")
         pts = np.ascontiguousarray(pts)  # the compiled loops skip non-finite rows
+        return self.filter_checked(u_in, pts, dt_s, prev)
 
+    def filter_checked(self, u_in: FloatArray, pts: FloatArray, dt_s: float,
+                       prev: FloatArray | None) -> SafetyResult:
+        """:meth:`filter` for inputs already in the form it checks them into: ``u_in`` a float64
+        (3,) array (non-finite entries still mean "stop"), ``pts`` a C-contiguous float64 (N, 2)
+        array, ``dt_s`` a finite float > 0 and ``prev`` None or a finite float64 (3,) array. The
+        controller's hot path (its inputs are built that way each cycle); nothing is checked
+        again, so anything else is undefined here: call :meth:`filter`."""
         if not self.params.enabled:
             clearance = self._seen(pts, -math.inf, -math.inf, None, None, dt_s)[0].clearance
             u = u_in.copy() if np.isfinite(u_in).all() else np.zeros(3)
