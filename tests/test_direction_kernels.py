@@ -110,3 +110,23 @@ def test_compiled_proposal_equals_the_reference_in_a_dead_end_and_after_it(seed:
         seen["side"] += a.side != 0
         pose = pose + np.array([rng.normal(0.0, 2e-4), rng.normal(0.0, 2e-4), 0.0])  # stalled
     assert seen["blocked"] > 0 and seen["engaged"] > 0 and seen["released"] > 0 and seen["side"] > 0, seen
+
+
+def test_pull_frame_coordinates_equal_numpy_with_non_finite_rows_and_a_single_point() -> None:
+    from loadshare.obstacles._direction_kernels import pull_frame_coordinates
+
+    rng = np.random.default_rng(11)
+    for n in (*range(1, 30), 200, 1001):
+        for _ in range(10):
+            pts = rng.uniform(-6.0, 6.0, (n, 2))
+            bad = rng.uniform(size=n) < 0.2
+            pts[bad, int(rng.integers(0, 2))] = rng.choice([np.nan, np.inf, -np.inf])
+            pose = rng.uniform(-1.0, 1.0, 3)
+            yaw = float(rng.uniform(-math.pi, math.pi))
+            ux, uy = math.cos(yaw), math.sin(yaw)
+            # the numpy code it replaced
+            kept = pts[np.all(np.isfinite(pts), axis=1)]
+            rel = kept - pose[:2]
+            a, b = pull_frame_coordinates(pts, float(pose[0]), float(pose[1]), ux, uy)
+            assert np.array_equal(a, rel @ np.array([ux, uy]))
+            assert np.array_equal(b, rel @ np.array([-uy, ux]))

@@ -70,3 +70,28 @@ def test_compiled_memory_equals_the_numpy_reference_over_a_drive(seed: int) -> N
                         == ref.unknown_fraction(pose, twist[:2], t, never))
         pose = pose + np.array([rng.uniform(0.0, 0.2), rng.uniform(-0.1, 0.1), rng.uniform(-0.2, 0.2)])
 
+
+
+def test_the_turning_sweep_equals_its_numpy_form() -> None:
+    # unknown_fraction_turning puts the turned outline in odom with a compiled transform (issue 16):
+    # the same shares as the numpy product it replaced, on a memory that has seen a few scans
+    rng = np.random.default_rng(5)
+    memory = ObstacleMemory(FieldParams())
+    laser = np.array([0.393, 0.0, 0.0])
+    for k in range(6):
+        memory.insert_scan(_scan(rng, 0.025 * k), np.zeros(3), laser, None)
+    checked = 0
+    for _ in range(60):
+        pose = np.array([*rng.uniform(-0.5, 0.5, 2), rng.uniform(-math.pi, math.pi)])
+        w = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.1, 1.0))
+        t = float(rng.uniform(0.0, 3.0))
+        cand, quadrant, n = memory._turn_sweep(math.copysign(1.0, w))
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        xy = pose[:2] + cand @ np.array([[c, s], [-s, c]])
+        for never in (False, True):
+            unknown = memory.is_never_seen(xy) if never else ~memory.is_known(xy, t)
+            k_q = np.bincount(quadrant, weights=unknown.astype(np.float64), minlength=4)
+            expected = float(np.max(k_q[n > 0] / n[n > 0]))
+            assert memory.unknown_fraction_turning(pose, w, t, never) == expected
+            checked += 0.0 < expected < 1.0
+    assert checked > 10  # shares strictly between 0 and 1 were compared

@@ -11,6 +11,7 @@ import math
 import numba
 import numpy as np
 
+from loadshare._planar_transform_kernels import fma
 from loadshare.io_types import FloatArray
 
 
@@ -40,6 +41,39 @@ def free_lane_shifts_kernel(lo: FloatArray, hi: FloatArray, t_min: float, t_max:
         if start >= t_max:
             break
     return t_left, t_right
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def pull_frame_coordinates(pts: FloatArray, px: float, py: float, ux: float, uy: float
+                           ) -> tuple[FloatArray, FloatArray]:  # pragma: no cover (compiled)
+    """The finite points' coordinates along the pull (ux, uy) and to its left, from (px, py).
+
+    ``rel @ (ux, uy)`` and ``rel @ (−uy, ux)`` with ``rel`` the finite rows of ``pts − (px, py)``,
+    rounded as numpy's (N, 2) @ (2,) product rounds them: ``fma(r₀, u₀, r₁ u₁)`` for N ≥ 2 rows,
+    the plain sum of the two rounded products for one (``tests/test_direction_kernels.py``).
+    """
+    n = pts.shape[0]
+    kept = 0
+    for i in range(n):
+        if math.isfinite(pts[i, 0]) and math.isfinite(pts[i, 1]):
+            kept += 1
+    a = np.empty(kept)
+    b = np.empty(kept)
+    single = kept == 1
+    q = 0
+    for i in range(n):
+        if not (math.isfinite(pts[i, 0]) and math.isfinite(pts[i, 1])):
+            continue
+        rx = pts[i, 0] - px
+        ry = pts[i, 1] - py
+        if single:
+            a[q] = rx * ux + ry * uy
+            b[q] = rx * -uy + ry * ux
+        else:
+            a[q] = fma(rx, ux, ry * uy)  # type: ignore[call-arg]  # (an intrinsic)
+            b[q] = fma(rx, -uy, ry * ux)
+        q += 1
+    return a, b
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

@@ -12,6 +12,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from loadshare._planar_transform_kernels import points_from_frame
 from loadshare.io_types import FloatArray
 
 
@@ -35,6 +36,27 @@ def sweep_candidates(sweep_local: FloatArray, n_steps: int, depth: float, ux: fl
                 out[q, 1] = cy
                 q += 1
     return out[:q]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def swept_counts(sweep_local: FloatArray, n_steps: int, depth: float, ux: float, uy: float,
+                 hx: float, hy: float, px: float, py: float, c: float, s: float, known_res: float,
+                 known_origin: NDArray[np.int64], t_seen: FloatArray, occ_res: float,
+                 occ_origin: NDArray[np.int64], occ: NDArray[np.bool_], t_s: float,
+                 free_memory_s: float) -> tuple[int, int, int]:  # pragma: no cover (compiled)
+    """(points swept, known, never seen) of the planar sweep in one call: the candidates of
+    :func:`sweep_candidates`, put in ``odom`` at the pose (px, py, yaw) as ``p + cand @ [[c, s],
+    [−s, c]]`` rounds in numpy (:func:`~loadshare._planar_transform_kernels.points_from_frame`),
+    then :func:`unknown_counts`."""
+    cand = sweep_candidates(sweep_local, n_steps, depth, ux, uy, hx, hy)
+    n = cand.shape[0]
+    if n == 0:
+        return 0, 0, 0
+    xy = np.empty_like(cand)
+    points_from_frame(cand, px, py, c, s, -s, c, xy)
+    known, never = unknown_counts(xy, known_res, known_origin, t_seen, occ_res, occ_origin, occ,
+                                  t_s, free_memory_s)
+    return n, known, never
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

@@ -62,6 +62,7 @@ from loadshare.obstacles._direction_kernels import (
     engage_and_slide,
     free_lane_shifts_kernel,
     lane_geometry,
+    pull_frame_coordinates,
     track_pull_and_speed,
 )
 from loadshare.params import FieldParams
@@ -229,14 +230,10 @@ class DirectionProposal:
         outline = self._outline_base(board_pose_base)
         oa = [ox * cp + oy * sp for ox, oy in outline]
         ob = [-ox * sp + oy * cp for ox, oy in outline]
-        u = np.array([ux, uy])
-        v = np.array([-uy, ux])
         a_min, a_max, b_min, b_max = min(oa), max(oa), min(ob), max(ob)
-        pts = np.asarray(points_odom, dtype=np.float64).reshape(-1, 2)
-        if not math.isfinite(float(pts.sum())):  # (a finite sum: every point is finite)
-            pts = pts[np.all(np.isfinite(pts), axis=1)]
-        rel = pts - pose[:2]
-        a, b = rel @ u, rel @ v
+        pts = np.ascontiguousarray(np.asarray(points_odom, dtype=np.float64).reshape(-1, 2))
+        # the finite points along the pull and to its left: (pts − p) @ u and @ (−uy, ux)
+        a, b = pull_frame_coordinates(pts, float(pose[0]), float(pose[1]), ux, uy)
         # A compiled loop over the points: those ahead within the box's lane block; the face is the
         # blocking points up to _FACE_DEPTH_M behind the nearest; the lane intervals are those of the
         # points ahead within lookahead_m. Points beside the box limit the slide, except those an

@@ -39,8 +39,7 @@ from loadshare.obstacles._memory_kernels import (
     remembered_points,
     scan_visibility_and_hits,
     smooth_ranges_kernel,
-    sweep_candidates,
-    unknown_counts,
+    swept_counts,
 )
 from loadshare.obstacles.human_mask import human_keep_mask
 from loadshare.params import FieldParams
@@ -322,18 +321,16 @@ class ObstacleMemory:
             return 0.0, 0.0
         n_steps = max(1, math.ceil(depth / _SWEEP_STEP_M))
         hx, hy = self.half_extents_m
-        cand = sweep_candidates(self._sweep_local, n_steps, float(depth), ux / norm, uy / norm,
-                                float(hx), float(hy))
-        if cand.size == 0:
-            return 0.0, 0.0
         pose = np.asarray(pose_odom, dtype=np.float64)
         c, s = math.cos(pose[2]), math.sin(pose[2])
-        xy = np.empty_like(cand)  # pose + cand @ [[c, s], [−s, c]], numpy's rounding, compiled
-        points_from_frame(cand, float(pose[0]), float(pose[1]), c, s, -s, c, xy)
-        known, never = unknown_counts(xy, self._known_win.res, self._known_win.origin, self._t_seen,
-                                      self._occ_win.res, self._occ_win.origin, self._occ, float(t_s),
-                                      float(self.params.free_memory_s))
-        n = xy.shape[0]
+        # one compiled call: the swept points, in odom, and their counts
+        n, known, never = swept_counts(
+            self._sweep_local, n_steps, float(depth), ux / norm, uy / norm, float(hx), float(hy),
+            float(pose[0]), float(pose[1]), c, s, self._known_win.res, self._known_win.origin,
+            self._t_seen, self._occ_win.res, self._occ_win.origin, self._occ, float(t_s),
+            float(self.params.free_memory_s))
+        if n == 0:
+            return 0.0, 0.0
         return 1.0 - known / n, never / n
 
     def speed_cap_mps(self, pose_odom: ArrayLike, twist_base: ArrayLike, t_s: float,
