@@ -88,3 +88,17 @@ def test_the_human_position_equals_the_numpy_reference_to_the_bit() -> None:
         else:
             assert ours is not None
             np.testing.assert_array_equal(ours, ref)
+
+
+def test_the_checked_form_of_the_keep_mask_is_the_mask() -> None:
+    from loadshare.obstacles.human_mask import human_keep_mask_checked
+
+    rng = np.random.default_rng(8)
+    for n in (1, 2, 50, 400):
+        pts = rng.uniform(-3.0, 3.0, (n, 2))
+        h = rng.uniform(-1.0, 1.0, 2)
+        expected = human_keep_mask(pts, h, 0.8)
+        got = human_keep_mask_checked(pts, float(h[0]), float(h[1]), 0.8)
+        assert np.array_equal(got, expected)
+        if n >= 50:
+            assert 0 < expected.sum() < n  # some points masked, some kept

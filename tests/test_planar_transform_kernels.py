@@ -48,3 +48,19 @@ def test_the_transforms_are_rotations_about_the_origin() -> None:
     one = np.empty((1, 2))
     points_in_frame(np.array([[2.0, -2.0]]), 1.0, -2.0, *(float(v) for v in R.ravel()), one)
     assert np.allclose(one[0], [math.cos(yaw), -math.sin(yaw)], atol=1e-15)
+
+
+def test_the_planar_pose_of_a_product_equals_numpys_product_to_the_bit() -> None:
+    from scipy.spatial.transform import Rotation
+
+    from loadshare._planar_transform_kernels import planar_pose_of_product
+    from loadshare.obstacles.field_model import planar_pose_of
+
+    rng = np.random.default_rng(44)
+    for _ in range(500):
+        A, B = np.eye(4), np.eye(4)
+        for T in (A, B):
+            T[:3, :3] = Rotation.from_rotvec(rng.normal(size=3)).as_matrix()
+            T[:3, 3] = rng.uniform(-1.5, 1.5, 3)
+        expected = planar_pose_of(A @ B)
+        assert np.array_equal(np.array(planar_pose_of_product(A, B)), expected)

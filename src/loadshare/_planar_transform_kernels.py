@@ -15,6 +15,7 @@ recordings are compared to the bit before and after (``tests/reference/``).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numba
@@ -79,3 +80,22 @@ def points_from_frame(pts: FloatArray, ox: float, oy: float, r00: float, r01: fl
         y = pts[i, 1]
         out[i, 0] = ox + dot2(x, r00, y, r10, single)
         out[i, 1] = oy + dot2(x, r01, y, r11, single)
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _row_dot4(A: FloatArray, i: int, B: FloatArray, j: int) -> float:  # pragma: no cover
+    """Entry (i, j) of ``A @ B`` for 4×4 arrays as numpy's BLAS rounds it: ``a₀b₀`` rounded, then
+    ``a₁b₁``, ``a₂b₂``, ``a₃b₃`` fused in, in order."""
+    acc = A[i, 0] * B[0, j]
+    for k in range(1, 4):
+        acc = fma(A[i, k], B[k, j], acc)  # type: ignore[call-arg]  # (an intrinsic)
+    return acc
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def planar_pose_of_product(A: FloatArray, B: FloatArray
+                           ) -> tuple[float, float, float]:  # pragma: no cover (compiled)
+    """(x, y, yaw) of the 4×4 pose ``A @ B``, with the entries rounded as numpy's product rounds
+    them (``tests/test_planar_transform_kernels.py``); yaw is ``atan2(T₁₀, T₀₀)``."""
+    return (_row_dot4(A, 0, B, 3), _row_dot4(A, 1, B, 3),
+            math.atan2(_row_dot4(A, 1, B, 0), _row_dot4(A, 0, B, 0)))

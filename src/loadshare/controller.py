@@ -26,7 +26,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from loadshare._planar_transform_kernels import points_in_frame
+from loadshare._planar_transform_kernels import planar_pose_of_product, points_in_frame
 from loadshare.admittance import TwoMassAdmittance, equilibrium_pose_base, x_error_from_poses
 from loadshare.costmap import Costmap
 from loadshare.errors import InputError, ParameterError
@@ -44,7 +44,7 @@ from loadshare.io_types import (
 )
 from loadshare.kinematics import RobotModel
 from loadshare.obstacles.field_model import planar_pose_of
-from loadshare.obstacles.human_mask import human_keep_mask
+from loadshare.obstacles.human_mask import human_keep_mask_checked
 from loadshare.obstacles.model import ModelContext, ObstacleModel, ScanObservation, no_points
 from loadshare.obstacles.registry import make_obstacle_model
 from loadshare.params import ControllerParams
@@ -518,7 +518,8 @@ class Controller:
             The points without the partner's (N', 2), base_link [m].
         """
         assert self.safety_filter is not None
-        board = planar_pose_of(T_base_grasp @ self._T_grasp["board"])
+        # the board's planar pose, planar_pose_of(T_base_grasp @ T_grasp_board) to the bit, compiled
+        board = planar_pose_of_product(T_base_grasp, self._T_grasp["board"])
         length = self.params.robot.board_length_m
         width = self.params.field_model.board_width_m
         c, s = math.cos(board[2]), math.sin(board[2])
@@ -539,8 +540,11 @@ class Controller:
         fp = self.params.field_model
         end_x = board[0] + (length + fp.human_offset_m) * c
         end_y = board[1] + (length + fp.human_offset_m) * s
-        # the field model's partner mask, here in base_link
-        keep = human_keep_mask(points_base, (end_x, end_y), fp.human_mask_radius_m)
+        # the field model's partner mask in base_link (its checks hold here: the points built
+        # this cycle, the radius a validated parameter)
+        if not (math.isfinite(end_x) and math.isfinite(end_y)):
+            return points_base
+        keep = human_keep_mask_checked(points_base, end_x, end_y, fp.human_mask_radius_m)
         return points_base if keep.all() else points_base[keep]
 
     def _ingest_scans(

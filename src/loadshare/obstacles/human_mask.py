@@ -67,6 +67,14 @@ def human_keep_mask(points_odom: ArrayLike, human_xy_odom: ArrayLike | None, rad
     return farther_than(np.ascontiguousarray(pts), float(h[0]), float(h[1]), float(radius_m))
 
 
+def human_keep_mask_checked(points: FloatArray, hx: float, hy: float,
+                            radius_m: float) -> NDArray[np.bool_]:
+    """:func:`human_keep_mask` for inputs it would accept unchanged: a C-contiguous float64 (N, 2)
+    array, a finite human position (hx, hy) and a finite radius > 0 (the controller's hot path;
+    nothing is checked again)."""
+    return farther_than(points, hx, hy, radius_m)
+
+
 def mask_human(points_odom: ArrayLike, board_end_xy_odom: ArrayLike | None, radius_m: float, *,
                board_axis_xy_odom: ArrayLike | None = None, offset_m: float = 0.0) -> FloatArray:
     """The obstacle points without the human partner.
