@@ -26,7 +26,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from loadshare._planar_transform_kernels import planar_pose_of_product, points_in_frame
+from loadshare._blas_kernels import planar_pose_of_product, points_in_frame
 from loadshare.admittance import TwoMassAdmittance, equilibrium_pose_base, x_error_from_poses
 from loadshare.costmap import Costmap
 from loadshare.errors import InputError, ParameterError

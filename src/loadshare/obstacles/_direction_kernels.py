@@ -11,7 +11,7 @@ import math
 import numba
 import numpy as np
 
-from loadshare._planar_transform_kernels import fma
+from loadshare._blas_kernels import fma
 from loadshare.io_types import FloatArray
 
 

@@ -12,7 +12,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from loadshare._planar_transform_kernels import points_from_frame
+from loadshare._blas_kernels import points_from_frame
 from loadshare.io_types import FloatArray
 
 
@@ -46,7 +46,7 @@ def swept_counts(sweep_local: FloatArray, n_steps: int, depth: float, ux: float,
                  free_memory_s: float) -> tuple[int, int, int]:  # pragma: no cover (compiled)
     """(points swept, known, never seen) of the planar sweep in one call: the candidates of
     :func:`sweep_candidates`, put in ``odom`` at the pose (px, py, yaw) as ``p + cand @ [[c, s],
-    [−s, c]]`` rounds in numpy (:func:`~loadshare._planar_transform_kernels.points_from_frame`),
+    [−s, c]]`` rounds in numpy (:func:`~loadshare._blas_kernels.points_from_frame`),
     then :func:`unknown_counts`."""
     cand = sweep_candidates(sweep_local, n_steps, depth, ux, uy, hx, hy)
     n = cand.shape[0]

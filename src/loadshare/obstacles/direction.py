@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from loadshare._planar_transform_kernels import points_from_frame
+from loadshare._blas_kernels import points_from_frame
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray
 from loadshare.obstacles._direction_kernels import (

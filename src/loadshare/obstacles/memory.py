@@ -28,7 +28,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from loadshare._planar_transform_kernels import points_from_frame
+from loadshare._blas_kernels import points_from_frame
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray, ScanInput
 from loadshare.obstacles._memory_kernels import (

@@ -40,7 +40,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from loadshare._planar_transform_kernels import points_in_frame
+from loadshare._blas_kernels import max_row_excess, points_in_frame
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray, StatusCode
 from loadshare.params import LimitsParams, SafetyParams
@@ -366,7 +366,7 @@ class SafetyFilter:
         """The request, or the QP solution when a row is violated: (twist, feasible, n_active)."""
         lim = self.limits
         k, A, b, point_of_row = rows.k, rows.A, rows.b, rows.point_of_row
-        if not float(np.max(A @ u_ref - b)) > 1e-9:
+        if not max_row_excess(A, b, u_ref) > 1e-9:  # np.max(A @ u_ref − b), to the bit, compiled
             return u_ref, True, 0
         u, feasible, active = self._solve(u_ref, A, b, prev, dt_s)
         # A point near a corner may be certified by several bounds; the one with the most room at

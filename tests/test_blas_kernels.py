@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from loadshare._planar_transform_kernels import points_from_frame, points_in_frame
+from loadshare._blas_kernels import points_from_frame, points_in_frame
 
 SIZES = (*range(1, 41), 100, 101, 1000, 1001, 3000, 3001)
 
@@ -53,7 +53,7 @@ def test_the_transforms_are_rotations_about_the_origin() -> None:
 def test_the_planar_pose_of_a_product_equals_numpys_product_to_the_bit() -> None:
     from scipy.spatial.transform import Rotation
 
-    from loadshare._planar_transform_kernels import planar_pose_of_product
+    from loadshare._blas_kernels import planar_pose_of_product
     from loadshare.obstacles.field_model import planar_pose_of
 
     rng = np.random.default_rng(44)
@@ -64,3 +64,22 @@ def test_the_planar_pose_of_a_product_equals_numpys_product_to_the_bit() -> None
             T[:3, 3] = rng.uniform(-1.5, 1.5, 3)
         expected = planar_pose_of(A @ B)
         assert np.array_equal(np.array(planar_pose_of_product(A, B)), expected)
+
+
+def test_the_largest_row_excess_equals_numpys_max_of_the_product() -> None:
+    from loadshare._blas_kernels import max_row_excess
+
+    rng = np.random.default_rng(21)
+    for m in (*range(1, 40), 200, 1001):
+        for _ in range(20):
+            A = rng.uniform(-2.0, 2.0, (m, 3))
+            b = rng.uniform(-0.5, 0.5, m)
+            x = rng.uniform(-1.0, 1.0, 3)
+            assert max_row_excess(A, b, x) == float(np.max(A @ x - b)), m
+            # the product itself, entry by entry: the excess of each row alone (b = 0 elsewhere)
+            i = int(rng.integers(0, m))
+            only = np.full(m, np.inf)
+            only[i] = 0.0
+            assert max_row_excess(A, only, x) == float((A @ x)[i])
+    A = np.ones((3, 3))
+    assert math.isnan(max_row_excess(A, np.array([0.0, np.nan, 0.0]), np.ones(3)))

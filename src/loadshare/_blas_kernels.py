@@ -1,16 +1,25 @@
-"""Compiled (numba) planar point transforms that round exactly as the numpy code they replace.
+"""Compiled (numba) small products that round exactly as numpy's BLAS rounds them.
 
-The controller's glue moves point sets between frames with ``(P − o) @ R`` and ``o + P @ R``, an
-(N, 2) array by a (2, 2) one. numpy hands that product to its BLAS, whose kernels accumulate with
-fused multiply-adds: for N ≥ 2 every entry is ``fma(p₁, r₁ⱼ, p₀ r₀ⱼ)`` (the first product rounded,
-the second added to it in one rounding); for N = 1 numpy takes another path, the plain
-``p₀ r₀ⱼ + p₁ r₁ⱼ`` with both products rounded. A compiled loop that writes ``p₀ r₀ⱼ + p₁ r₁ⱼ``
-therefore differs from numpy in the last bit on about half of the points, and so did every earlier
-attempt to compile this glue (numba's ``fastmath={"contract"}`` fuses the other product). Here the
-fused step is asked for explicitly (:func:`fma`, LLVM's ``llvm.fma.f64``, correctly rounded on any
-CPU), so these loops give numpy's result to the bit; ``tests/test_planar_transform_kernels.py``
-checks that on random inputs of every size from 1 to 40 and a few thousand, and the controller's
-recordings are compared to the bit before and after (``tests/reference/``).
+The controller's glue moves point sets between frames with ``(P − o) @ R`` and ``o + P @ R`` (an
+(N, 2) array by a (2, 2) one), composes 4×4 poses and tests obstacle rows with ``A @ u`` (an (m, 3)
+array by a (3,) vector). numpy hands these products to its BLAS, whose kernels accumulate with fused
+multiply-adds (one rounding for ``a·b + c``). Measured on this machine's numpy (OpenBLAS):
+
+- (N, 2) @ (2, 2): every entry is ``fma(p₁, r₁ⱼ, p₀ r₀ⱼ)`` for N ≥ 2; for N = 1 numpy takes another
+  path, the plain ``p₀ r₀ⱼ + p₁ r₁ⱼ`` with both products rounded;
+- 4×4 @ 4×4: ``a₀b₀`` rounded, then ``a₁b₁``, ``a₂b₂``, ``a₃b₃`` fused in, in order;
+- (m, 3) @ (3,): ``fma(a₂, x₂, fma(a₀, x₀, a₁ x₁))`` for m ≥ 2, the plain sum in order for m = 1
+  (and (N, 2) @ (2,), which :mod:`loadshare.obstacles._direction_kernels` uses: ``fma(a₀, x₀,
+  a₁ x₁)`` for N ≥ 2).
+
+A compiled loop that writes the products plainly therefore differs from numpy in the last bit on
+about half of the entries, and so did every earlier attempt to compile this glue (numba's
+``fastmath={"contract"}`` fuses the other product). Here the fused step is asked for explicitly
+(:func:`fma`, LLVM's ``llvm.fma.f64``, correctly rounded on any CPU), so these loops give numpy's
+result to the bit; ``tests/test_blas_kernels.py`` checks each on random inputs of many sizes, and
+the controller's recordings are compared to the bit before and after. On a machine whose numpy
+rounds otherwise those tests fail and say so; the controller's results would then differ from
+numpy's in the last bit only.
 """
 
 from __future__ import annotations
@@ -96,6 +105,32 @@ def _row_dot4(A: FloatArray, i: int, B: FloatArray, j: int) -> float:  # pragma:
 def planar_pose_of_product(A: FloatArray, B: FloatArray
                            ) -> tuple[float, float, float]:  # pragma: no cover (compiled)
     """(x, y, yaw) of the 4×4 pose ``A @ B``, with the entries rounded as numpy's product rounds
-    them (``tests/test_planar_transform_kernels.py``); yaw is ``atan2(T₁₀, T₀₀)``."""
+    them (``tests/test_blas_kernels.py``); yaw is ``atan2(T₁₀, T₀₀)``."""
     return (_row_dot4(A, 0, B, 3), _row_dot4(A, 1, B, 3),
             math.atan2(_row_dot4(A, 1, B, 0), _row_dot4(A, 0, B, 0)))
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _row_dot3(a0: float, x0: float, a1: float, x1: float, a2: float, x2: float,
+              single: bool) -> float:  # pragma: no cover (compiled)
+    """One entry of numpy's (m, 3) @ (3,); ``single``: m = 1 (module docstring)."""
+    if single:
+        return a0 * x0 + a1 * x1 + a2 * x2
+    return fma(a2, x2, fma(a0, x0, a1 * x1))  # type: ignore[call-arg]  # (an intrinsic)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def max_row_excess(A: FloatArray, b: FloatArray, x: FloatArray) -> float:  # pragma: no cover
+    """``np.max(A @ x − b)`` for an (m, 3) ``A`` (m ≥ 1), with numpy's rounding of the product
+    (module docstring) and its NaN rule (any NaN: NaN)."""
+    m = A.shape[0]
+    out = -math.inf
+    x0, x1, x2 = x[0], x[1], x[2]
+    single = m == 1
+    for i in range(m):
+        v = _row_dot3(A[i, 0], x0, A[i, 1], x1, A[i, 2], x2, single) - b[i]
+        if math.isnan(v):
+            return math.nan
+        if v > out:
+            out = v
+    return out
