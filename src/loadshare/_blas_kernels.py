@@ -58,6 +58,16 @@ def dot2(a0: float, b0: float, a1: float, b1: float, single: bool) -> float:  # 
     return fma(a1, b1, a0 * b0)  # type: ignore[call-arg]  # (an intrinsic: no typing context here)
 
 
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def dot2_row(a0: float, x0: float, a1: float, x1: float, single: bool) -> float:  # pragma: no cover
+    """One entry of numpy's (N, 2) @ (2,) (a matrix by a vector): ``fma(a0, x0, a1·x1)`` for
+    N ≥ 2, the plain sum for N = 1 (module docstring; the product by a (2, 2) matrix fuses the
+    other term)."""
+    if single:
+        return a0 * x0 + a1 * x1
+    return fma(a0, x0, a1 * x1)  # type: ignore[call-arg]  # (an intrinsic)
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def points_in_frame(pts: FloatArray, ox: float, oy: float, r00: float, r01: float, r10: float,
                     r11: float, out: FloatArray) -> None:  # pragma: no cover (compiled)
@@ -111,7 +121,7 @@ def planar_pose_of_product(A: FloatArray, B: FloatArray
 
 
 @numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _row_dot3(a0: float, x0: float, a1: float, x1: float, a2: float, x2: float,
+def row_dot3(a0: float, x0: float, a1: float, x1: float, a2: float, x2: float,
               single: bool) -> float:  # pragma: no cover (compiled)
     """One entry of numpy's (m, 3) @ (3,); ``single``: m = 1 (module docstring)."""
     if single:
@@ -128,7 +138,7 @@ def max_row_excess(A: FloatArray, b: FloatArray, x: FloatArray) -> float:  # pra
     x0, x1, x2 = x[0], x[1], x[2]
     single = m == 1
     for i in range(m):
-        v = _row_dot3(A[i, 0], x0, A[i, 1], x1, A[i, 2], x2, single) - b[i]
+        v = row_dot3(A[i, 0], x0, A[i, 1], x1, A[i, 2], x2, single) - b[i]
         if math.isnan(v):
             return math.nan
         if v > out:

@@ -11,7 +11,7 @@ import math
 import numba
 import numpy as np
 
-from loadshare._blas_kernels import fma
+from loadshare._blas_kernels import dot2_row
 from loadshare.io_types import FloatArray
 
 
@@ -66,12 +66,8 @@ def pull_frame_coordinates(pts: FloatArray, px: float, py: float, ux: float, uy:
             continue
         rx = pts[i, 0] - px
         ry = pts[i, 1] - py
-        if single:
-            a[q] = rx * ux + ry * uy
-            b[q] = rx * -uy + ry * ux
-        else:
-            a[q] = fma(rx, ux, ry * uy)  # type: ignore[call-arg]  # (an intrinsic)
-            b[q] = fma(rx, -uy, ry * ux)
+        a[q] = dot2_row(rx, ux, ry, uy, single)
+        b[q] = dot2_row(rx, -uy, ry, ux, single)
         q += 1
     return a, b
 

@@ -12,6 +12,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from loadshare._blas_kernels import dot2_row, row_dot3
 from loadshare.footprint import rectangle_sd_local
 from loadshare.io_types import FloatArray
 from loadshare.safety._backup_kernels import clearance_bound, maneuver_poses
@@ -414,6 +415,33 @@ def verify_twist(u: FloatArray, fallback: FloatArray, seen: FloatArray, seen_off
     for j in range(3):
         out[j] = fallback[j] + lo * step[j]
     return out, True
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def solve_inputs(A: FloatArray, b: FloatArray, prev: FloatArray, has_prev: bool,
+                 poly_normals: FloatArray, poly_rows: FloatArray, hard_rows: FloatArray,
+                 b_speed: FloatArray, speed_bound: float, accel_bound: float,
+                 yaw_accel_bound: float, W: FloatArray, u_ref: FloatArray, yaw_brake: float,
+                 linear_brake: float
+                 ) -> tuple[FloatArray, FloatArray, bool, bool]:  # pragma: no cover (compiled)
+    """:func:`qp_inputs` of ``SafetyFilter._solve`` with its hard rows and ``A @ prev`` made here,
+    in one call: from ``prev`` the rows ``hard_rows`` with :func:`hard_bounds` of
+    ``poly_normals @ prev[:2]``, else ``poly_rows`` with ``b_speed``. The products round as
+    numpy's (:mod:`loadshare._blas_kernels`), so the inputs are those of the numpy calls to the bit.
+    """
+    if not has_prev:
+        return qp_inputs(A, b, b, False, poly_rows, b_speed, W, u_ref, yaw_brake, linear_brake)
+    n = poly_normals.shape[0]
+    normals_prev = np.empty(n)
+    p0, p1, p2 = prev[0], prev[1], prev[2]
+    for i in range(n):
+        normals_prev[i] = dot2_row(poly_normals[i, 0], p0, poly_normals[i, 1], p1, n == 1)
+    b_hard = hard_bounds(normals_prev, p2, speed_bound, accel_bound, yaw_accel_bound)
+    m = A.shape[0]
+    A_prev = np.empty(m)
+    for i in range(m):
+        A_prev[i] = row_dot3(A[i, 0], p0, A[i, 1], p1, A[i, 2], p2, m == 1)
+    return qp_inputs(A, b, A_prev, True, hard_rows, b_hard, W, u_ref, yaw_brake, linear_brake)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

@@ -47,8 +47,8 @@ from loadshare.params import LimitsParams, SafetyParams
 from loadshare.safety._filter_kernels import (
     gather_rows,
     hard_bounds,
-    qp_inputs,
     rechoose,
+    solve_inputs,
     verify_twist,
 )
 from loadshare.safety.backup import COARSE_SAMPLES, MAX_SAMPLES, MAX_STEPS, brake_once
@@ -423,13 +423,15 @@ class SafetyFilter:
         Returns:
             (twist, whether every row was met, indices of the obstacle rows in the active set).
         """
-        A_hard, b_hard = self._hard_rows(prev, dt_s)
         Winv = self._Winv
         m = A.shape[0]
-        has_prev = prev is not None
-        rows, vec, relaxed, infeasible = qp_inputs(
-            A, b, b if prev is None else A @ prev, has_prev, A_hard, b_hard, self._W, u_ref,
-            self._alpha * dt_s, self._a * dt_s)
+        lim = self.limits
+        # one compiled call: the hard rows (_hard_rows), A @ prev and qp_inputs, to the bit
+        rows, vec, relaxed, infeasible = solve_inputs(
+            A, b, _ZERO3 if prev is None else prev, prev is not None, _POLY_NORMALS, _POLY_ROWS,
+            _HARD_ROWS, self._b_speed, lim.base_speed_mps * _COS_POLY,
+            lim.base_accel_mps2 * dt_s * _COS_POLY, lim.base_yaw_accel_radps2 * dt_s, self._W,
+            u_ref, self._alpha * dt_s, self._a * dt_s)
         n_all = rows.shape[0]
         if not infeasible:
             solved, z, lam, _ = solve_prepared(vec[:3], rows, vec[3:3 + n_all])
@@ -438,6 +440,7 @@ class SafetyFilter:
                 met = not relaxed or bool(np.all(A @ u <= b + 1e-6))
                 return u, met, np.flatnonzero(lam[:m] > 0.0)
         b_eff = vec[3 + n_all:3 + n_all + m]
+        A_hard, b_hard = self._hard_rows(prev, dt_s)
         # Least violation: one slack σ ≥ 0 on every obstacle row, weighted heavily.
         A_slack = np.zeros((m + A_hard.shape[0] + 1, 4))
         A_slack[:m, :3] = A * Winv
