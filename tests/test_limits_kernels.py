@@ -470,3 +470,20 @@ def test_a_limiter_given_new_limits_applies_them_from_the_next_step() -> None:
     assert np.all(np.abs(new.limit(tw, qd, q, 1.0).joint_velocities_radps) <= 2.09)
     new.limits = slow
     assert np.all(np.abs(new.limit(tw, qd, q, 1.0).joint_velocities_radps) <= 0.5)
+
+
+def test_the_compiled_base_limit_equals_the_plain_float_code_to_the_bit() -> None:
+    from loadshare.safety.limits import _limit_base_floats, limited_base_twist
+
+    rng = np.random.default_rng(12)
+    limits = LimitsParams()
+    clipped = 0
+    for _ in range(20_000):
+        u = rng.uniform(-2.0, 2.0, 3) * rng.choice([0.01, 0.3, 1.0])
+        prev = rng.uniform(-1.0, 1.0, 3) * rng.choice([0.0, 0.3, 1.0])
+        dt = float(rng.choice([0.0, 0.002, 0.01, 0.05]))
+        expected, s_v, s_a, _ = _limit_base_floats(u.tolist(), prev.tolist(), dt, limits)
+        got = limited_base_twist(u, prev, dt, limits)
+        assert got.tolist() == expected
+        clipped += s_v < 1.0 or s_a < 1.0
+    assert clipped > 5000  # the limits bound often, not only the identity was compared

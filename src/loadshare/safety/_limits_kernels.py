@@ -1,4 +1,5 @@
-"""Compiled (numba) kernels of :mod:`loadshare.safety.limits`: the arm's joint-rate limits.
+"""Compiled (numba) kernels of :mod:`loadshare.safety.limits`: the arm's joint-rate limits and the
+base twist's limits.
 
 The maths of :func:`loadshare.safety.limits.limit_joint_velocities` and the controlled stop of the
 arm, on float64 arrays, in the operation order the module documents; kept apart so the limits read
@@ -13,6 +14,7 @@ import math
 import numba
 import numpy as np
 
+from loadshare._exact_math_kernels import hypot
 from loadshare.io_types import FloatArray
 from loadshare.joint_limits import speed_fraction_toward_limit
 
@@ -158,3 +160,34 @@ def limit_arm(qdot_arm: FloatArray, qdot_prev: FloatArray, q_arm: FloatArray, dt
     s_p = arm_speed_scale(braked, cap_up, cap_down, J_tool_lin, arm, tool_speed_mps)
     out[:] = s_p * braked
     return s_v, s_a, True
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _scale2(m1: float, b1: float, m2: float, b2: float) -> float:  # pragma: no cover (compiled)
+    """``limits._scale2``: the largest s ∈ [0, 1] with s·m1 ≤ b1 and s·m2 ≤ b2."""
+    s = 1.0
+    if m1 > b1:
+        s = b1 / m1
+    if m2 > b2:
+        s = min(s, b2 / m2)
+    return s
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def limited_base(u: FloatArray, prev: FloatArray, dt: float, speed: float, yaw_rate: float,
+                 accel: float, yaw_accel: float) -> FloatArray:  # pragma: no cover (compiled)
+    """The value of ``limits._limit_base_floats`` (speed, then acceleration from ``prev``, then
+    speed again) for float64 (3,) arrays, with CPython's ``math.hypot`` (:mod:`loadshare.
+    _exact_math_kernels`): the same floats in the same order, to the bit."""
+    vx, vy, wz = u[0], u[1], u[2]
+    px, py, pz = prev[0], prev[1], prev[2]
+    s_v = _scale2(hypot(vx, vy), speed, abs(wz), yaw_rate)
+    cx, cy, cz = s_v * vx - px, s_v * vy - py, s_v * wz - pz
+    s_a = _scale2(hypot(cx, cy), accel * dt, abs(cz), yaw_accel * dt)
+    ux, uy, uz = px + s_a * cx, py + s_a * cy, pz + s_a * cz
+    s_p = _scale2(hypot(ux, uy), speed, abs(uz), yaw_rate)
+    out = np.empty(3)
+    out[0] = s_p * ux
+    out[1] = s_p * uy
+    out[2] = s_p * uz
+    return out

@@ -51,6 +51,7 @@ from loadshare.params import IKParams, LimitsParams
 from loadshare.safety._limits_kernels import (
     STOP_ROUNDING,
     limit_arm,
+    limited_base,
     speed_caps,
     stop_joints,
 )
@@ -156,8 +157,11 @@ def _limit_base(u: Sequence[float], prev: Sequence[float], dt: float,
 def limited_base_twist(twist_base: FloatArray, twist_prev: FloatArray, dt_s: float,
                        limits: LimitsParams) -> FloatArray:
     """``limit_base_twist(...).value`` of two finite float64 (3,) vectors and ``dt_s`` ≥ 0, without
-    the checks and the :class:`LimitedVector` (the safety filter's hot path)."""
-    return np.array(_limit_base_floats(twist_base.tolist(), twist_prev.tolist(), dt_s, limits)[0])
+    the checks and the :class:`LimitedVector` (the safety filter's hot path; compiled, the
+    floats of :func:`_limit_base_floats` to the bit)."""
+    return limited_base(twist_base, twist_prev, dt_s, limits.base_speed_mps,
+                        limits.base_yaw_rate_radps, limits.base_accel_mps2,
+                        limits.base_yaw_accel_radps2)
 
 
 def _limit_base_floats(u: Sequence[float], prev: Sequence[float], dt: float, limits: LimitsParams
