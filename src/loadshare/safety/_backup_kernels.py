@@ -13,8 +13,25 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from loadshare._exact_math_kernels import hypot
 from loadshare.footprint import rectangle_sd_local
 from loadshare.io_types import FloatArray
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def brake_step(x: float, y: float, w: float, dt_s: float, decel: float,
+               yaw_decel: float) -> tuple[float, float, float]:  # pragma: no cover (compiled)
+    """:func:`~loadshare.safety.backup.brake_once` of (x, y, w): the linear speed falls by
+    ``decel·dt`` along its direction, the yaw rate by ``yaw_decel·dt``, neither below zero
+    (CPython's ``math.hypot``, :mod:`loadshare._exact_math_kernels`)."""
+    v = hypot(x, y)
+    if v > 0.0:
+        f = max(v - decel * dt_s, 0.0) / v
+        x, y = x * f, y * f
+    a = abs(w)
+    if a > 0.0:
+        w *= max(a - yaw_decel * dt_s, 0.0) / a
+    return x, y, w
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

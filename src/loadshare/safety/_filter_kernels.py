@@ -13,9 +13,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from loadshare._blas_kernels import dot2_row, row_dot3
+from loadshare._exact_math_kernels import hypot
 from loadshare.footprint import rectangle_sd_local
 from loadshare.io_types import FloatArray
-from loadshare.safety._backup_kernels import clearance_bound, maneuver_poses
+from loadshare.safety._backup_kernels import brake_step, clearance_bound, maneuver_poses
 from loadshare.safety._bounds_kernels import (
     bound_rows,
     budget_setup,
@@ -442,6 +443,36 @@ def solve_inputs(A: FloatArray, b: FloatArray, prev: FloatArray, has_prev: bool,
     for i in range(m):
         A_prev[i] = row_dot3(A[i, 0], p0, A[i, 1], p1, A[i, 2], p2, m == 1)
     return qp_inputs(A, b, A_prev, True, hard_rows, b_hard, W, u_ref, yaw_brake, linear_brake)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def stopping_distance(speed: float, decel: float, delay_s: float) -> float:  # pragma: no cover
+    """:func:`~loadshare.safety.bounds.stopping_distance` of one speed (the delay, then braking at
+    ``decel``), in plain floats."""
+    v = max(speed, 0.0)
+    return v * delay_s + v * v / (2.0 * decel)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def verify_command(u: FloatArray, prev: FloatArray, has_prev: bool, seen: FloatArray,
+                   seen_off: NDArray[np.intp], bodies: FloatArray, verify_fraction: float,
+                   d_stop: float, clearance: float, radius: float, dt_s: float, hold_s: float,
+                   decel: float, yaw_decel: float, max_steps: int, coarse_samples: int,
+                   max_samples: int, bisections: int
+                   ) -> tuple[FloatArray, bool]:  # pragma: no cover (compiled)
+    """``SafetyFilter._verify`` in one call: its threshold and reach, the fallback
+    (``backup.brake_once`` of ``prev``, or rest) and :func:`verify_twist`, the plain floats of the
+    Python code in the same order (CPython's ``math.hypot``: :mod:`loadshare._exact_math_kernels`)."""
+    threshold = min(verify_fraction * d_stop, clearance - 1e-4)
+    reach = (stopping_distance(hypot(u[0], u[1]), decel, hold_s)
+             + radius * stopping_distance(abs(u[2]), yaw_decel, hold_s))
+    fallback = np.zeros(3)
+    if has_prev:
+        fallback[0], fallback[1], fallback[2] = brake_step(prev[0], prev[1], prev[2], dt_s, decel,
+                                                           yaw_decel)
+    return verify_twist(u, fallback, seen, seen_off, bodies, threshold, threshold + reach + 0.05,
+                        dt_s, hold_s, decel, yaw_decel, max_steps, coarse_samples, max_samples,
+                        bisections)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from loadshare.io_types import FloatArray
-from loadshare.safety._backup_kernels import clearance_bound, maneuver_poses
+from loadshare.safety._backup_kernels import brake_step, clearance_bound, maneuver_poses
 
 MAX_STEPS = 400  # braking periods simulated at most (4 s at 100 Hz: more than any stop needs)
 COARSE_SAMPLES = 6  # poses every point is checked at
@@ -94,12 +94,5 @@ def backup_clearance(twist: FloatArray, points: FloatArray, half_extents_m: tupl
 def brake_once(twist: FloatArray, dt_s: float, decel: float, yaw_decel: float) -> FloatArray:
     """The command one period later on the braking maneuver of ``twist`` (its first braking step)."""
     t = np.asarray(twist, dtype=np.float64)
-    x, y, w = float(t[0]), float(t[1]), float(t[2])  # plain floats: the same products as in numpy
-    v = math.hypot(x, y)
-    if v > 0.0:
-        f = max(v - decel * dt_s, 0.0) / v
-        x, y = x * f, y * f
-    a = abs(w)
-    if a > 0.0:
-        w *= max(a - yaw_decel * dt_s, 0.0) / a
-    return np.array([x, y, w])
+    return np.array(brake_step(float(t[0]), float(t[1]), float(t[2]), float(dt_s), float(decel),
+                               float(yaw_decel)))

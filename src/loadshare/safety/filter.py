@@ -49,9 +49,10 @@ from loadshare.safety._filter_kernels import (
     hard_bounds,
     rechoose,
     solve_inputs,
-    verify_twist,
+    stopping_distance,
+    verify_command,
 )
-from loadshare.safety.backup import COARSE_SAMPLES, MAX_SAMPLES, MAX_STEPS, brake_once
+from loadshare.safety.backup import COARSE_SAMPLES, MAX_SAMPLES, MAX_STEPS
 from loadshare.safety.bounds import FACE_BONUS
 from loadshare.safety.limits import (
     base_speed_scale,
@@ -82,12 +83,6 @@ _STATE_CODES: dict[str, StatusCode] = {
     "slowing": StatusCode.SLOWING_FOR_OBSTACLE,
     "stopped": StatusCode.STOPPED_FOR_OBSTACLE,
 }
-
-
-def _stopping_distance(speed: float, decel: float, delay_s: float) -> float:
-    """:func:`~loadshare.safety.bounds.stopping_distance` of one speed, as plain float arithmetic."""
-    v = max(speed, 0.0)
-    return v * delay_s + v * v / (2.0 * decel)
 
 
 @dataclass(frozen=True)
@@ -250,8 +245,8 @@ class SafetyFilter:
         v = lim.base_speed_mps if speed_mps is None else min(speed_mps, lim.base_speed_mps)
         w = (lim.base_yaw_rate_radps if yaw_rate_radps is None
              else min(yaw_rate_radps, lim.base_yaw_rate_radps))
-        theta = _stopping_distance(w, self._alpha, tau)
-        reach = (_stopping_distance(v, self._a, tau)
+        theta = stopping_distance(w, self._alpha, tau)
+        reach = (stopping_distance(v, self._a, tau)
                  + self._radius * theta + 0.5 * self._radius * theta * theta)
         return self.params.d_stop_m + reach + 0.01
 
@@ -470,17 +465,12 @@ class SafetyFilter:
         Returns:
             (twist, whether a verified twist was found).
         """
-        hold = max(self.params.delay_s, dt_s)
-        decel, yaw_decel = self._decel, self._alpha
-        threshold = min(_VERIFY_FRACTION * self.params.d_stop_m, seen.clearance - 1e-4)
-        reach = (_stopping_distance(math.hypot(u[0], u[1]), decel, hold)
-                 + self._radius * _stopping_distance(abs(u[2]), yaw_decel, hold))
-        fallback = np.zeros(3) if prev is None else brake_once(prev, dt_s, decel, yaw_decel)
-        out, verified = verify_twist(
-            u, fallback, seen.points, seen.offsets, self._bodies_table, threshold,
-            threshold + reach + 0.05, float(dt_s), hold, decel, yaw_decel, MAX_STEPS,
-            COARSE_SAMPLES, MAX_SAMPLES, _BISECTIONS)
-        return out, verified
+        # one compiled call: the threshold, the maneuver's reach, the fallback and the check
+        return verify_command(
+            u, _ZERO3 if prev is None else prev, prev is not None, seen.points, seen.offsets,
+            self._bodies_table, _VERIFY_FRACTION, self.params.d_stop_m, float(seen.clearance),
+            self._radius, float(dt_s), max(self.params.delay_s, dt_s), self._decel, self._alpha,
+            MAX_STEPS, COARSE_SAMPLES, MAX_SAMPLES, _BISECTIONS)
 
 
 def _norm3(x: float, y: float, z: float) -> float:
