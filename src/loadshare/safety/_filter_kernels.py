@@ -476,6 +476,22 @@ def verify_command(u: FloatArray, prev: FloatArray, has_prev: bool, seen: FloatA
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def positive_indices(lam: FloatArray, m: int) -> NDArray[np.intp]:  # pragma: no cover (compiled)
+    """``np.flatnonzero(lam[:m] > 0.0)``: the obstacle rows in the QP's active set."""
+    n = 0
+    for i in range(m):
+        if lam[i] > 0.0:
+            n += 1
+    out = np.empty(n, dtype=np.intp)
+    q = 0
+    for i in range(m):
+        if lam[i] > 0.0:
+            out[q] = i
+            q += 1
+    return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def hard_bounds(normals_prev: FloatArray, yaw_prev: float, speed_bound: float, accel_bound: float,
                 yaw_accel_bound: float) -> FloatArray:  # pragma: no cover (compiled)
     """Bounds of ``SafetyFilter._hard_rows`` from the previous command: the 16-gon of the speed

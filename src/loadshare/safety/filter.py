@@ -41,12 +41,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from loadshare._blas_kernels import max_row_excess, points_in_frame
+from loadshare.arrays import all_finite
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray, StatusCode
 from loadshare.params import LimitsParams, SafetyParams
 from loadshare.safety._filter_kernels import (
     gather_rows,
     hard_bounds,
+    positive_indices,
     rechoose,
     solve_inputs,
     stopping_distance,
@@ -296,7 +298,7 @@ class SafetyFilter:
             u = u_in.copy() if np.isfinite(u_in).all() else np.zeros(3)
             return SafetyResult(u, u.copy(), 1.0, 0.0, clearance, "ok", 0, 0)
 
-        if not np.isfinite(u_in).all():
+        if not all_finite(u_in):
             u_in = np.zeros(3) if prev is None else controlled_stop_twist(prev, dt_s, self.limits)
         if prev is None:
             u_ref = base_speed_scale(u_in, self.limits) * u_in
@@ -391,7 +393,7 @@ class SafetyFilter:
         # Guard (identity up to rounding: the QP kept the 16-gons inside the discs).
         if prev is None:
             u = base_speed_scale(u, lim) * u
-        elif np.isfinite(u).all():
+        elif all_finite(u):
             u = limited_base_twist(u, prev, float(dt_s), lim)
         else:
             u = limit_base_twist(u, prev, dt_s, lim).value  # raises, as it always did
@@ -433,7 +435,7 @@ class SafetyFilter:
             if solved:
                 u = z * Winv
                 met = not relaxed or bool(np.all(A @ u <= b + 1e-6))
-                return u, met, np.flatnonzero(lam[:m] > 0.0)
+                return u, met, positive_indices(lam, m)  # np.flatnonzero(lam[:m] > 0), compiled
         b_eff = vec[3 + n_all:3 + n_all + m]
         A_hard, b_hard = self._hard_rows(prev, dt_s)
         # Least violation: one slack σ ≥ 0 on every obstacle row, weighted heavily.
