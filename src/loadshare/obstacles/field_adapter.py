@@ -10,10 +10,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
+from loadshare._blas_kernels import planar_pose_of_product
 from loadshare.costmap import Costmap
 from loadshare.costmap.updater import CostmapUpdater
 from loadshare.io_types import FloatArray
-from loadshare.obstacles.field_model import FieldObstacleModel, planar_pose_of
+from loadshare.obstacles.field_model import FieldObstacleModel
 from loadshare.obstacles.model import ModelContext, ObstacleStep, ScanObservation
 
 
@@ -67,7 +70,8 @@ class FieldModel:
     def _board_pose_base(self, T_base_grasp: FloatArray) -> FloatArray | None:
         if not self._include_board:
             return None
-        return planar_pose_of(T_base_grasp @ self._T_grasp_board)
+        # planar_pose_of(T_base_grasp @ T_grasp_board), to the bit, compiled
+        return np.array(planar_pose_of_product(T_base_grasp, self._T_grasp_board))
 
     def ingest_scans(
         self,
