@@ -38,3 +38,30 @@ def test_the_published_costmap_is_the_one_the_old_timing_published(read_every: i
     finally:
         ours.close()
         ref.close()
+
+
+def test_without_the_display_costmap_the_commands_are_the_same_and_the_map_stays_empty() -> None:
+    # the simulator builds its controller with display_costmap=False (nothing reads the map there)
+    from loadshare.controller import Controller
+
+    shown, bench = _bench_scene(ControllerParams())
+    unused, bench_hidden = _bench_scene(ControllerParams())  # the same scene, a second copy
+    unused.close()
+    hidden = Controller(ControllerParams(), display_costmap=False)
+    try:
+        for k in range(150):
+            with_scan = k % 4 == 0
+            a = shown.step(bench.inputs(with_scan=with_scan), 0.01)
+            b = hidden.step(bench_hidden.inputs(with_scan=with_scan), 0.01)
+            for x, y in ((a.twist_base, b.twist_base),
+                         (a.joint_velocities_radps, b.joint_velocities_radps),
+                         (a.joint_positions_target_rad, b.joint_positions_target_rad),
+                         (a.signals.wrench_obs, b.signals.wrench_obs)):
+                np.testing.assert_array_equal(x, y, err_msg=f"step {k}")
+            bench.apply(a.twist_base, a.joint_velocities_radps, 0.01)
+            bench_hidden.apply(b.twist_base, b.joint_velocities_radps, 0.01)
+        assert shown.costmap.published.any() and not hidden.costmap.published.any()
+        assert np.abs(a.signals.wrench_obs).max() > 0.0  # the field did push: points were seen
+    finally:
+        shown.close()
+        hidden.close()

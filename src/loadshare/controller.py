@@ -73,10 +73,16 @@ class Controller:
     Args:
         params: every parameter (thesis defaults when omitted).
         robot_model: a prebuilt kinematic model (built from ``params.robot`` when omitted).
+        display_costmap: keep :attr:`costmap` up to date for a ROS node to publish (the default).
+            The ``field`` model does not read a costmap, so the simulator, which publishes
+            nothing, builds the controller with False: the same commands, without the map's
+            per-scan update (its :attr:`costmap` then stays empty). The ``thesis`` model reads its
+            costmap and always keeps it.
     """
 
     def __init__(
-        self, params: ControllerParams | None = None, robot_model: RobotModel | None = None
+        self, params: ControllerParams | None = None, robot_model: RobotModel | None = None,
+        *, display_costmap: bool = True,
     ) -> None:
         self.params = params if params is not None else ControllerParams()
         require_stable(
@@ -125,6 +131,7 @@ class Controller:
                 T_grasp_board=self._T_grasp["board"],
                 T_grasp_board_end=self._T_grasp["board_end"],
                 keep_points=self.safety_filter is not None,
+                display_costmap=display_costmap,
             ),
         )
         fp = self.params.field_model

@@ -3,7 +3,9 @@
 A thin adapter: :class:`loadshare.obstacles.field_model.FieldObstacleModel` (memory, human mask,
 footprint field, direction proposal; ``docs/field.md``) takes the fused scans, with the partner
 located from the arm's kinematics. The field does not read the costmap; the adapter keeps one
-updated from the raw scans only so that a ROS node has a local costmap to publish in either model.
+updated from the raw scans only so that a ROS node has a local costmap to publish in either model
+(not when the controller is built with ``display_costmap=False``, as the simulator builds it: the
+map then stays empty, and nothing else changes).
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ class FieldModel:
         self._T_grasp_board = context.T_grasp_board
         self._T_grasp_board_end = context.T_grasp_board_end
         self._costmap = CostmapUpdater(p.costmap)  # shown, not read
+        self._display_costmap = context.display_costmap  # False: never updated (nobody reads it)
         # the update submitted before this cycle, published when the map is first read (or the
         # next scans are submitted): the field never waits for the map it does not read
         self._publish_due = False
@@ -65,7 +68,7 @@ class FieldModel:
 
     def start_cycle(self) -> None:
         """The costmap of the previous cycles' scans becomes due (published on the first read)."""
-        self._publish_due = self._costmap.pending
+        self._publish_due = self._display_costmap and self._costmap.pending
 
     def _board_pose_base(self, T_base_grasp: FloatArray) -> FloatArray | None:
         if not self._include_board:
@@ -81,7 +84,8 @@ class FieldModel:
     ) -> None:
         """The fused scans go to the field's memory; the partner is masked only with kinematics."""
         # (the due update is published first, then the one of these scans is started)
-        self._costmap.submit([(o.scan, o.laser_pose_odom) for o in scans], pose_odom)
+        if self._display_costmap:
+            self._costmap.submit([(o.scan, o.laser_pose_odom) for o in scans], pose_odom)
         self._publish_due = False
         T_board_end = board_pose = None
         if T_base_grasp is not None:  # no kinematics, no human mask (fail-safe)

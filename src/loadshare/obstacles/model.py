@@ -42,6 +42,10 @@ class ModelContext:
         T_grasp_board_end: (4, 4) the board's far end (where the partner holds) in the grasp frame.
         keep_points: the safety filter reads :attr:`ObstacleModel.points_odom` (a model that
             needs no remembered points of its own may keep none when false).
+        display_costmap: someone may read :attr:`ObstacleModel.costmap` (a ROS node publishes
+            it). A model that does not read its costmap itself (``field``) then keeps one
+            updated from the raw scans; when false (the simulator, which publishes nothing) it
+            need not, and its costmap stays empty.
     """
 
     params: ControllerParams
@@ -49,6 +53,7 @@ class ModelContext:
     T_grasp_board: FloatArray
     T_grasp_board_end: FloatArray
     keep_points: bool
+    display_costmap: bool = True
 
 
 class ScanObservation:

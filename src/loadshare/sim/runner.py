@@ -292,7 +292,9 @@ def run_scenario(
     check_control_period(dt, sc.physics_dt_s)
     require_choice("arm_command", arm_command, ARM_COMMANDS)
     setup0 = time.perf_counter()
-    controller = Controller(params)
+    # nothing reads the controller's costmap here (the report replays one from the scans), so the
+    # field model need not keep its display map: the same commands (Controller's docstring)
+    controller = Controller(params, display_costmap=False)
     rm = controller.robot_model
     q0 = (
         np.asarray(sc.arm_configuration_rad)
