@@ -454,6 +454,17 @@ def stopping_distance(speed: float, decel: float, delay_s: float) -> float:  # p
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def influence_distance(v: float, w: float, a: float, alpha: float, tau: float, radius: float,
+                       d_stop: float) -> float:  # pragma: no cover (compiled)
+    """``SafetyFilter.influence_distance_m`` of the capped speeds: ``d_stop`` plus the stopping
+    distance at ``v`` (deceleration ``a``) plus the farthest corner's at ``w`` (``radius θ +
+    radius θ²/2``, θ the yaw stopping angle at ``alpha``), plus 1 cm."""
+    theta = stopping_distance(w, alpha, tau)
+    reach = stopping_distance(v, a, tau) + radius * theta + 0.5 * radius * theta * theta
+    return d_stop + reach + 0.01
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def verify_command(u: FloatArray, prev: FloatArray, has_prev: bool, seen: FloatArray,
                    seen_off: NDArray[np.intp], bodies: FloatArray, verify_fraction: float,
                    d_stop: float, clearance: float, radius: float, dt_s: float, hold_s: float,

@@ -48,10 +48,10 @@ from loadshare.params import LimitsParams, SafetyParams
 from loadshare.safety._filter_kernels import (
     gather_rows,
     hard_bounds,
+    influence_distance,
     positive_indices,
     rechoose,
     solve_inputs,
-    stopping_distance,
     verify_command,
 )
 from loadshare.safety.backup import COARSE_SAMPLES, MAX_SAMPLES, MAX_STEPS
@@ -247,10 +247,8 @@ class SafetyFilter:
         v = lim.base_speed_mps if speed_mps is None else min(speed_mps, lim.base_speed_mps)
         w = (lim.base_yaw_rate_radps if yaw_rate_radps is None
              else min(yaw_rate_radps, lim.base_yaw_rate_radps))
-        theta = stopping_distance(w, self._alpha, tau)
-        reach = (stopping_distance(v, self._a, tau)
-                 + self._radius * theta + 0.5 * self._radius * theta * theta)
-        return self.params.d_stop_m + reach + 0.01
+        return influence_distance(v, w, self._a, self._alpha, tau, self._radius,
+                                  self.params.d_stop_m)
 
     # ----------------------------------------------------------------------------------------------
     def filter(self, twist_base: ArrayLike, points_base: ArrayLike, dt_s: float,
