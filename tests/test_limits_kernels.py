@@ -472,8 +472,11 @@ def test_a_limiter_given_new_limits_applies_them_from_the_next_step() -> None:
     assert np.all(np.abs(new.limit(tw, qd, q, 1.0).joint_velocities_radps) <= 0.5)
 
 
-def test_the_compiled_base_limit_equals_the_plain_float_code_to_the_bit() -> None:
+def test_the_compiled_base_limit_equals_the_reference_to_the_bit() -> None:
+    # limited_base_twist (the filter's path) and _limit_base_floats (the limiter's) are one compiled
+    # kernel since session 10: both against the numpy reference, with its scales
     from loadshare.safety.limits import _limit_base_floats, limited_base_twist
+    from reference.limits_reference import reference_limit_base_twist
 
     rng = np.random.default_rng(12)
     limits = LimitsParams()
@@ -482,8 +485,10 @@ def test_the_compiled_base_limit_equals_the_plain_float_code_to_the_bit() -> Non
         u = rng.uniform(-2.0, 2.0, 3) * rng.choice([0.01, 0.3, 1.0])
         prev = rng.uniform(-1.0, 1.0, 3) * rng.choice([0.0, 0.3, 1.0])
         dt = float(rng.choice([0.0, 0.002, 0.01, 0.05]))
-        expected, s_v, s_a, _ = _limit_base_floats(u.tolist(), prev.tolist(), dt, limits)
-        got = limited_base_twist(u, prev, dt, limits)
-        assert got.tolist() == expected
+        ref = reference_limit_base_twist(u, prev, dt, limits)
+        value, s_v, s_a, s_p = _limit_base_floats(u.tolist(), prev.tolist(), dt, limits)
+        assert value == ref.value.tolist()
+        assert (s_v, s_a, s_p < 1.0) == (ref.speed_scale, ref.accel_scale, ref.speed_priority)
+        assert limited_base_twist(u, prev, dt, limits).tolist() == value
         clipped += s_v < 1.0 or s_a < 1.0
     assert clipped > 5000  # the limits bound often, not only the identity was compared

@@ -164,7 +164,8 @@ def limit_arm(qdot_arm: FloatArray, qdot_prev: FloatArray, q_arm: FloatArray, dt
 
 @numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _scale2(m1: float, b1: float, m2: float, b2: float) -> float:  # pragma: no cover (compiled)
-    """``limits._scale2``: the largest s ∈ [0, 1] with s·m1 ≤ b1 and s·m2 ≤ b2."""
+    """The largest s ∈ [0, 1] with s·m1 ≤ b1 and s·m2 ≤ b2 (a zero bound on a non-zero magnitude
+    gives 0): the base limits' one scale law."""
     s = 1.0
     if m1 > b1:
         s = b1 / m1
@@ -174,20 +175,42 @@ def _scale2(m1: float, b1: float, m2: float, b2: float) -> float:  # pragma: no 
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def base_speed_scale_of(vx: float, vy: float, wz: float, speed: float,
+                        yaw_rate: float) -> float:  # pragma: no cover (compiled)
+    """The factor bringing (vx, vy, wz) within the linear-speed and yaw-rate limits."""
+    return _scale2(hypot(vx, vy), speed, abs(wz), yaw_rate)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def base_accel_scale_of(cx: float, cy: float, cz: float, dt: float, accel: float,
+                        yaw_accel: float) -> float:  # pragma: no cover (compiled)
+    """The factor bringing a change (cx, cy, cz) of the base twist over ``dt`` within the
+    acceleration limits."""
+    return _scale2(hypot(cx, cy), accel * dt, abs(cz), yaw_accel * dt)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def limit_base_floats(vx: float, vy: float, wz: float, px: float, py: float, pz: float,
+                      dt: float, speed: float, yaw_rate: float, accel: float, yaw_accel: float
+                      ) -> tuple[float, float, float, float, float, float]:  # pragma: no cover
+    """The base twist's limits: speed, then acceleration from (px, py, pz), then speed again.
+    Returns the limited (x, y, z) and the three scales (speed, acceleration, final speed)."""
+    s_v = base_speed_scale_of(vx, vy, wz, speed, yaw_rate)
+    cx, cy, cz = s_v * vx - px, s_v * vy - py, s_v * wz - pz
+    s_a = base_accel_scale_of(cx, cy, cz, dt, accel, yaw_accel)
+    ux, uy, uz = px + s_a * cx, py + s_a * cy, pz + s_a * cz
+    s_p = base_speed_scale_of(ux, uy, uz, speed, yaw_rate)
+    return s_p * ux, s_p * uy, s_p * uz, s_v, s_a, s_p
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def limited_base(u: FloatArray, prev: FloatArray, dt: float, speed: float, yaw_rate: float,
                  accel: float, yaw_accel: float) -> FloatArray:  # pragma: no cover (compiled)
-    """The value of ``limits._limit_base_floats`` (speed, then acceleration from ``prev``, then
-    speed again) for float64 (3,) arrays, with CPython's ``math.hypot`` (:mod:`loadshare.
-    _exact_math_kernels`): the same floats in the same order, to the bit."""
-    vx, vy, wz = u[0], u[1], u[2]
-    px, py, pz = prev[0], prev[1], prev[2]
-    s_v = _scale2(hypot(vx, vy), speed, abs(wz), yaw_rate)
-    cx, cy, cz = s_v * vx - px, s_v * vy - py, s_v * wz - pz
-    s_a = _scale2(hypot(cx, cy), accel * dt, abs(cz), yaw_accel * dt)
-    ux, uy, uz = px + s_a * cx, py + s_a * cy, pz + s_a * cz
-    s_p = _scale2(hypot(ux, uy), speed, abs(uz), yaw_rate)
+    """The limited twist of :func:`limit_base_floats` for float64 (3,) arrays."""
+    x, y, z, _, _, _ = limit_base_floats(u[0], u[1], u[2], prev[0], prev[1], prev[2], dt, speed,
+                                         yaw_rate, accel, yaw_accel)
     out = np.empty(3)
-    out[0] = s_p * ux
-    out[1] = s_p * uy
-    out[2] = s_p * uz
+    out[0] = x
+    out[1] = y
+    out[2] = z
     return out

@@ -50,7 +50,10 @@ from loadshare.io_types import FloatArray
 from loadshare.params import IKParams, LimitsParams
 from loadshare.safety._limits_kernels import (
     STOP_ROUNDING,
+    base_accel_scale_of,
+    base_speed_scale_of,
     limit_arm,
+    limit_base_floats,
     limited_base,
     speed_caps,
     stop_joints,
@@ -84,27 +87,17 @@ def _floats(name: str, value: ArrayLike, length: int) -> tuple[FloatArray, list[
 # --------------------------------------------------------------------------------------------------
 # base twist
 # --------------------------------------------------------------------------------------------------
-def _scale2(m1: float, b1: float, m2: float, b2: float) -> float:
-    """The largest s ∈ [0, 1] with s·m1 ≤ b1 and s·m2 ≤ b2 (a zero bound on a non-zero magnitude
-    gives 0), in plain floats (the base's hot path)."""
-    s = 1.0
-    if m1 > b1:
-        s = b1 / m1
-    if m2 > b2:
-        s = min(s, b2 / m2)
-    return s
-
-
 def base_speed_scale(twist_base: Floats, limits: LimitsParams) -> float:
-    """Factor bringing the base twist within the linear-speed and yaw-rate limits."""
-    return _scale2(math.hypot(twist_base[0], twist_base[1]), limits.base_speed_mps,
-                   abs(twist_base[2]), limits.base_yaw_rate_radps)
+    """Factor bringing the base twist within the linear-speed and yaw-rate limits (compiled, with
+    CPython's ``math.hypot``: :mod:`loadshare._exact_math_kernels`)."""
+    return base_speed_scale_of(float(twist_base[0]), float(twist_base[1]), float(twist_base[2]),
+                               limits.base_speed_mps, limits.base_yaw_rate_radps)
 
 
 def base_accel_scale(change: Floats, dt_s: float, limits: LimitsParams) -> float:
     """Factor bringing a change of the base twist over ``dt_s`` within the acceleration limits."""
-    return _scale2(math.hypot(change[0], change[1]), limits.base_accel_mps2 * dt_s,
-                   abs(change[2]), limits.base_yaw_accel_radps2 * dt_s)
+    return base_accel_scale_of(float(change[0]), float(change[1]), float(change[2]), float(dt_s),
+                               limits.base_accel_mps2, limits.base_yaw_accel_radps2)
 
 
 @dataclass(frozen=True)
@@ -166,15 +159,13 @@ def limited_base_twist(twist_base: FloatArray, twist_prev: FloatArray, dt_s: flo
 
 def _limit_base_floats(u: Sequence[float], prev: Sequence[float], dt: float, limits: LimitsParams
                        ) -> tuple[list[float], float, float, float]:
-    """(limited twist, speed scale, acceleration scale, final speed scale) in plain floats."""
-    vx, vy, wz = u
-    px, py, pz = prev
-    s_v = base_speed_scale(u, limits)
-    change = (s_v * vx - px, s_v * vy - py, s_v * wz - pz)
-    s_a = base_accel_scale(change, dt, limits)
-    u2 = (px + s_a * change[0], py + s_a * change[1], pz + s_a * change[2])
-    s_p = base_speed_scale(u2, limits)
-    return [s_p * u2[0], s_p * u2[1], s_p * u2[2]], s_v, s_a, s_p
+    """(limited twist, speed scale, acceleration scale, final speed scale) in plain floats (one
+    compiled call: :func:`~loadshare.safety._limits_kernels.limit_base_floats`)."""
+    x, y, z, s_v, s_a, s_p = limit_base_floats(
+        float(u[0]), float(u[1]), float(u[2]), float(prev[0]), float(prev[1]), float(prev[2]),
+        float(dt), limits.base_speed_mps, limits.base_yaw_rate_radps, limits.base_accel_mps2,
+        limits.base_yaw_accel_radps2)
+    return [x, y, z], s_v, s_a, s_p
 
 
 def controlled_stop_twist(twist_prev: ArrayLike, dt_s: float, limits: LimitsParams) -> FloatArray:
