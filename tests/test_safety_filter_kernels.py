@@ -203,7 +203,7 @@ def test_plain_float_brake_once_and_base_limits_equal_the_numpy_code() -> None:
 def test_the_qp_inputs_in_one_call_equal_the_numpy_glue_they_replaced() -> None:
     # SafetyFilter._solve's inputs: the hard rows, A @ prev and qp_inputs, before and after issue 16
     from loadshare.safety import filter as fm
-    from loadshare.safety._filter_kernels import qp_inputs, solve_inputs
+    from loadshare.safety._filter_kernels import hard_bounds, qp_inputs, solve_inputs
 
     flt = SafetyFilter(SafetyParams(), LimitsParams())
     lim = flt.limits
@@ -216,13 +216,20 @@ def test_the_qp_inputs_in_one_call_equal_the_numpy_glue_they_replaced() -> None:
         u_ref = rng.uniform(-1.0, 1.0, 3)
         dt = float(rng.choice([0.002, 0.01, 0.02]))
         prev = None if rng.uniform() < 0.2 else rng.uniform(-1.0, 1.0, 3)
-        A_hard, b_hard = flt._hard_rows(prev, dt)
+        # the numpy glue of session 9
+        if prev is None:
+            A_hard, b_hard = fm._POLY_ROWS, flt._b_speed
+        else:
+            A_hard = fm._HARD_ROWS
+            b_hard = hard_bounds(fm._POLY_NORMALS @ prev[:2], prev[2],
+                                 lim.base_speed_mps * fm._COS_POLY,
+                                 lim.base_accel_mps2 * dt * fm._COS_POLY,
+                                 lim.base_yaw_accel_radps2 * dt)
         expected = qp_inputs(A, b, b if prev is None else A @ prev, prev is not None, A_hard,
                              b_hard, flt._W, u_ref, flt._alpha * dt, flt._a * dt)
-        got = solve_inputs(
-            A, b, fm._ZERO3 if prev is None else prev, prev is not None, fm._POLY_NORMALS,
-            fm._POLY_ROWS, fm._HARD_ROWS, flt._b_speed, lim.base_speed_mps * fm._COS_POLY,
-            lim.base_accel_mps2 * dt * fm._COS_POLY, lim.base_yaw_accel_radps2 * dt, flt._W, u_ref,
-            flt._alpha * dt, flt._a * dt)
+        for x, y in zip(flt._hard_rows(prev, dt), (A_hard, b_hard), strict=True):
+            np.testing.assert_array_equal(x, y)
+        got = solve_inputs(A, b, fm._ZERO3 if prev is None else prev, prev is not None,
+                           *flt._hard_inputs(dt), flt._W, u_ref, flt._alpha * dt, flt._a * dt)
         for x, y in zip(got, expected, strict=True):
             np.testing.assert_array_equal(x, y)

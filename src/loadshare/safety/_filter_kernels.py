@@ -419,30 +419,41 @@ def verify_twist(u: FloatArray, fallback: FloatArray, seen: FloatArray, seen_off
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def hard_rows(prev: FloatArray, has_prev: bool, poly_normals: FloatArray, poly_rows: FloatArray,
+              accel_rows: FloatArray, b_speed: FloatArray, speed_bound: float, accel_bound: float,
+              yaw_accel_bound: float) -> tuple[FloatArray, FloatArray]:  # pragma: no cover
+    """``SafetyFilter._hard_rows``: the speed 16-gon (``poly_rows``, ``b_speed``) or, from
+    ``prev``, ``accel_rows`` with :func:`hard_bounds` of ``poly_normals @ prev[:2]`` (numpy's
+    rounding of that product, :mod:`loadshare._blas_kernels`)."""
+    if not has_prev:
+        return poly_rows, b_speed
+    n = poly_normals.shape[0]
+    normals_prev = np.empty(n)
+    for i in range(n):
+        normals_prev[i] = dot2_row(poly_normals[i, 0], prev[0], poly_normals[i, 1], prev[1], n == 1)
+    return accel_rows, hard_bounds(normals_prev, prev[2], speed_bound, accel_bound,
+                                   yaw_accel_bound)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def solve_inputs(A: FloatArray, b: FloatArray, prev: FloatArray, has_prev: bool,
-                 poly_normals: FloatArray, poly_rows: FloatArray, hard_rows: FloatArray,
+                 poly_normals: FloatArray, poly_rows: FloatArray, accel_rows: FloatArray,
                  b_speed: FloatArray, speed_bound: float, accel_bound: float,
                  yaw_accel_bound: float, W: FloatArray, u_ref: FloatArray, yaw_brake: float,
                  linear_brake: float
                  ) -> tuple[FloatArray, FloatArray, bool, bool]:  # pragma: no cover (compiled)
-    """:func:`qp_inputs` of ``SafetyFilter._solve`` with its hard rows and ``A @ prev`` made here,
-    in one call: from ``prev`` the rows ``hard_rows`` with :func:`hard_bounds` of
-    ``poly_normals @ prev[:2]``, else ``poly_rows`` with ``b_speed``. The products round as
-    numpy's (:mod:`loadshare._blas_kernels`), so the inputs are those of the numpy calls to the bit.
-    """
+    """:func:`qp_inputs` of ``SafetyFilter._solve`` with its :func:`hard_rows` and ``A @ prev``
+    made here, in one call. The products round as numpy's (:mod:`loadshare._blas_kernels`), so the
+    inputs are those of the numpy calls to the bit."""
+    A_hard, b_hard = hard_rows(prev, has_prev, poly_normals, poly_rows, accel_rows, b_speed,
+                               speed_bound, accel_bound, yaw_accel_bound)
     if not has_prev:
-        return qp_inputs(A, b, b, False, poly_rows, b_speed, W, u_ref, yaw_brake, linear_brake)
-    n = poly_normals.shape[0]
-    normals_prev = np.empty(n)
-    p0, p1, p2 = prev[0], prev[1], prev[2]
-    for i in range(n):
-        normals_prev[i] = dot2_row(poly_normals[i, 0], p0, poly_normals[i, 1], p1, n == 1)
-    b_hard = hard_bounds(normals_prev, p2, speed_bound, accel_bound, yaw_accel_bound)
+        return qp_inputs(A, b, b, False, A_hard, b_hard, W, u_ref, yaw_brake, linear_brake)
     m = A.shape[0]
     A_prev = np.empty(m)
     for i in range(m):
-        A_prev[i] = row_dot3(A[i, 0], p0, A[i, 1], p1, A[i, 2], p2, m == 1)
-    return qp_inputs(A, b, A_prev, True, hard_rows, b_hard, W, u_ref, yaw_brake, linear_brake)
+        A_prev[i] = row_dot3(A[i, 0], prev[0], A[i, 1], prev[1], A[i, 2], prev[2], m == 1)
+    return qp_inputs(A, b, A_prev, True, A_hard, b_hard, W, u_ref, yaw_brake, linear_brake)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

@@ -47,7 +47,7 @@ from loadshare.io_types import FloatArray, StatusCode
 from loadshare.params import LimitsParams, SafetyParams
 from loadshare.safety._filter_kernels import (
     gather_rows,
-    hard_bounds,
+    hard_rows,
     influence_distance,
     positive_indices,
     rechoose,
@@ -398,14 +398,17 @@ class SafetyFilter:
         return u, feasible, int(active.size)
 
     def _hard_rows(self, prev: FloatArray | None, dt_s: float) -> tuple[FloatArray, FloatArray]:
-        """Speed limits and, from ``prev``, acceleration limits as rows ``A u ≤ b``."""
+        """Speed limits and, from ``prev``, acceleration limits as rows ``A u ≤ b`` (compiled)."""
+        return hard_rows(_ZERO3 if prev is None else prev, prev is not None,
+                         *self._hard_inputs(dt_s))
+
+    def _hard_inputs(self, dt_s: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray,
+                                                 float, float, float]:
+        """The constant rows and the bounds of :func:`~._filter_kernels.hard_rows` at ``dt_s``."""
         lim = self.limits
-        if prev is None:
-            return _POLY_ROWS, self._b_speed
-        b = hard_bounds(_POLY_NORMALS @ prev[:2], prev[2], lim.base_speed_mps * _COS_POLY,
-                                lim.base_accel_mps2 * dt_s * _COS_POLY,
-                                lim.base_yaw_accel_radps2 * dt_s)
-        return _HARD_ROWS, b
+        return (_POLY_NORMALS, _POLY_ROWS, _HARD_ROWS, self._b_speed,
+                lim.base_speed_mps * _COS_POLY, lim.base_accel_mps2 * dt_s * _COS_POLY,
+                lim.base_yaw_accel_radps2 * dt_s)
 
     def _solve(self, u_ref: FloatArray, A: FloatArray, b: FloatArray, prev: FloatArray | None,
                dt_s: float) -> tuple[FloatArray, bool, NDArray[np.intp]]:
@@ -420,13 +423,10 @@ class SafetyFilter:
         """
         Winv = self._Winv
         m = A.shape[0]
-        lim = self.limits
         # one compiled call: the hard rows (_hard_rows), A @ prev and qp_inputs, to the bit
         rows, vec, relaxed, infeasible = solve_inputs(
-            A, b, _ZERO3 if prev is None else prev, prev is not None, _POLY_NORMALS, _POLY_ROWS,
-            _HARD_ROWS, self._b_speed, lim.base_speed_mps * _COS_POLY,
-            lim.base_accel_mps2 * dt_s * _COS_POLY, lim.base_yaw_accel_radps2 * dt_s, self._W,
-            u_ref, self._alpha * dt_s, self._a * dt_s)
+            A, b, _ZERO3 if prev is None else prev, prev is not None, *self._hard_inputs(dt_s),
+            self._W, u_ref, self._alpha * dt_s, self._a * dt_s)
         n_all = rows.shape[0]
         if not infeasible:
             solved, z, lam, _ = solve_prepared(vec[:3], rows, vec[3:3 + n_all])
