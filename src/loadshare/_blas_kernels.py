@@ -61,11 +61,9 @@ def dot2(a0: float, b0: float, a1: float, b1: float, single: bool) -> float:  # 
 @numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def dot2_row(a0: float, x0: float, a1: float, x1: float, single: bool) -> float:  # pragma: no cover
     """One entry of numpy's (N, 2) @ (2,) (a matrix by a vector): ``fma(a0, x0, a1·x1)`` for
-    N ≥ 2, the plain sum for N = 1 (module docstring; the product by a (2, 2) matrix fuses the
-    other term)."""
-    if single:
-        return a0 * x0 + a1 * x1
-    return fma(a0, x0, a1 * x1)  # type: ignore[call-arg]  # (an intrinsic)
+    N ≥ 2, the plain sum for N = 1 (module docstring): :func:`dot2` with the terms swapped (the
+    product by a (2, 2) matrix fuses the other term; a sum of two is the same in either order)."""
+    return dot2(a1, x1, a0, x0, single)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
