@@ -100,7 +100,7 @@ def round_corners(
         phi0 = math.atan2(*(p - tangent_m * a - centre)[::-1])
         sweep = theta if cross > 0.0 else -theta
         n = max(1, math.ceil(r * theta / ARC_STEP_M))
-        index_of.append(len(out) + n // 2)
+        index_of.append(len(out) + n // 2)  # (never read: a rounded corner is not a stop)
         for k in range(n + 1):
             phi = phi0 + sweep * k / n
             out.append(centre + r * np.array([math.cos(phi), math.sin(phi)]))
