@@ -279,6 +279,24 @@ def test_jittered_dt_stops_computing_matrix_exponentials_after_a_warm_up() -> No
     assert not any(computed[-500:])
 
 
+def test_warming_a_dt_range_takes_every_exponential_out_of_the_steps_and_changes_no_bit() -> None:
+    warmed, cold = TwoMassAdmittance(THESIS), TwoMassAdmittance(THESIS)
+    n = warmed.warm(0.0015, 0.0025)
+    assert n == 11 + 99  # coarse 1.5..2.5 ms in 100 µs, and every fine remainder
+    assert warmed.warm(0.0015, 0.0025) == 0  # nothing left to compute
+    rng = np.random.default_rng(5)
+    f_ext = np.array([6.0, -1.0, 0.0, 0.2, 0.0, 0.5])
+    for dt in 0.002 + rng.uniform(-4.9e-4, 4.9e-4, 2000):  # ±0.49 ms around 500 Hz
+        a = warmed.step(f_ext, ZERO_OBS, float(dt))
+        b = cold.step(f_ext, ZERO_OBS, float(dt))
+        assert not a.expm_computed
+        np.testing.assert_array_equal(a.twist_base_des, b.twist_base_des)
+        np.testing.assert_array_equal(a.x_error, b.x_error)
+    assert warmed.discretisation_count == n and cold.discretisation_count > 50
+    with pytest.raises(InputError, match="lo <= hi"):
+        warmed.warm(0.003, 0.002)
+
+
 def test_composed_discretisation_equals_a_direct_one() -> None:
     adm = TwoMassAdmittance(THESIS)
     direct = TwoMassAdmittance(THESIS).discrete_system(0.012357)

@@ -22,7 +22,7 @@ from loadshare.ros2.parameters import (
     parameter_specs,
 )
 from loadshare.sim.scenario import load_scenario
-from loadshare.synthetic import SyntheticBench
+from loadshare.synthetic import Box2D, SyntheticBench
 
 
 @pytest.fixture(scope="module")
@@ -68,6 +68,36 @@ def test_the_core_commands_what_the_controller_commands_on_the_same_inputs(confi
     assert c.twist_base[0] > 0.0  # a forward pull moves the base forward
     core.controller.close()
     reference.close()
+
+
+def test_a_node_that_never_publishes_the_costmap_does_not_keep_it_and_commands_the_same(
+    config: NodeConfig,
+) -> None:
+    assert config.controller.obstacle.model == "field" and config.ros.costmap_rate_hz > 0
+    quiet = dataclasses.replace(config, ros=dataclasses.replace(config.ros, costmap_rate_hz=0.0))
+    shown, hidden = ControllerCore(config), ControllerCore(quiet)
+    benches = [_bench(shown), _bench(hidden)]
+    for bench in benches:
+        bench.boxes = [Box2D((1.2, 0.0), (0.3, 0.3))]
+        bench.wrench_human_grasp = np.array([15.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    try:
+        for _ in range(40):
+            cycles = []
+            for core, bench in zip((shown, hidden), benches, strict=True):
+                _feed(core, bench)
+                cycles.append(core.step(bench.t_s))
+                bench.apply(cycles[-1].twist_base, cycles[-1].joint_velocities_radps, core.period_s)
+            a, b = cycles
+            np.testing.assert_array_equal(a.twist_base, b.twist_base)
+            np.testing.assert_array_equal(a.joint_velocities_radps, b.joint_velocities_radps)
+            np.testing.assert_array_equal(a.commands.signals.wrench_obs, b.commands.signals.wrench_obs)
+        assert np.abs(a.commands.signals.wrench_obs).max() > 0.0  # the box was seen and pushed
+        assert shown.controller.costmap.published.any()
+        assert not hidden.controller.costmap.published.any()
+        assert hidden.report(b).costmap is None
+    finally:
+        shown.controller.close()
+        hidden.controller.close()
 
 
 def test_a_missing_input_stops_and_holds_the_arm_where_it_was_measured(config: NodeConfig) -> None:

@@ -268,6 +268,34 @@ class TwoMassAdmittance:
             expm_computed=computed,
         )
 
+    def warm(self, dt_lo_s: float, dt_hi_s: float) -> int:
+        """Discretise ahead every piece a step with a dt in ``[dt_lo_s, dt_hi_s]`` composes.
+
+        A loop on a measured clock (a ROS node) sees a new dt almost every cycle in its first
+        seconds, and each new piece is a matrix exponential inside a cycle (about 0.1 ms, several
+        times that when cold). Warming at start-up moves them out of the loop; the steps are the
+        same to the bit (the same pieces, composed the same way).
+
+        Args:
+            dt_lo_s, dt_hi_s: the range [s] (clamped to ``[dt_min_s, dt_max_s]``), lo <= hi.
+
+        Returns:
+            The number of pieces computed now (0 when all were already there).
+        """
+        p = self._params
+        if not (math.isfinite(dt_lo_s) and math.isfinite(dt_hi_s) and dt_lo_s <= dt_hi_s):
+            raise InputError(
+                f"dt range = [{dt_lo_s!r}, {dt_hi_s!r}]: must be finite with lo <= hi"
+            )
+        lo_us = max(1, round(min(max(dt_lo_s, p.dt_min_s), p.dt_max_s) * 1e6))
+        hi_us = max(1, round(min(max(dt_hi_s, p.dt_min_s), p.dt_max_s) * 1e6))
+        before = self._discretisations
+        for coarse in range(lo_us // _COARSE_US, hi_us // _COARSE_US + 1):
+            self._piece(coarse * _COARSE_US)
+        for fine in range(1, min(_COARSE_US, hi_us + 1)):
+            self._piece(fine)
+        return self._discretisations - before
+
     def discrete_system(self, dt_s: float) -> list[tuple[FloatArray, FloatArray]]:
         """Per-axis exact ZOH discretisation at ``dt_s`` (not clamped, not quantised), for analysis.
 

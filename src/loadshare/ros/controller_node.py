@@ -52,7 +52,14 @@ from loadshare.ros.control_msgs import follow_joint_trajectory_classes
 from loadshare.ros.convert import converter as convert
 from loadshare.ros.footprint_pub import publish_footprint
 from loadshare.ros.input_slots import InputSlot
-from loadshare.ros.node_core import ControllerCore, CycleCommands, CycleReport, node_setup, warm_up
+from loadshare.ros.node_core import (
+    ControllerCore,
+    CycleCommands,
+    CycleReport,
+    node_controller,
+    node_setup,
+    warm_up,
+)
 from loadshare.ros.param_server import AdmittanceReload, with_server_params
 from loadshare.ros.status import status_to_msg
 
@@ -366,7 +373,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:  # the private namespace's parameters over the YAML (loadshare.ros.param_server)
         served = with_server_params(config)
         if served.controller != config.controller:
-            config, controller = served, Controller(served.controller)
+            config, controller = served, node_controller(served)
     except LoadshareError as exc:
         print(f"loadshare_node: {exc}", file=sys.stderr)
         return 2

@@ -175,8 +175,11 @@ class ControllerCore:
 
     def __init__(self, config: NodeConfig, controller: Controller | None = None) -> None:
         self.config = config
-        self.controller = controller if controller is not None else Controller(config.controller)
+        self.controller = controller if controller is not None else node_controller(config)
         self.period_s = config.controller.dt_s
+        # the measured dt jitters: discretise the admittance for half to twice the period now,
+        # not one matrix exponential per new dt inside the first seconds' cycles
+        self.controller.admittance.warm(0.5 * self.period_s, 2.0 * self.period_s)
         self.inputs = NodeInputs(
             config.controller.watchdog.future_tolerance_s,
             rear_scan=bool(config.ros.topics.rear_scan),
@@ -442,7 +445,14 @@ def node_setup(config_path: str | os.PathLike[str] | None,
         config = dataclasses.replace(
             config, controller=overrides.controller_params(config.controller)
         )
-    return config, Controller(config.controller)
+    return config, node_controller(config)
+
+
+def node_controller(config: NodeConfig) -> Controller:
+    """The controller of a node: it keeps the display costmap only when the node publishes it
+    (``costmap_rate_hz > 0``; the field model does not read that map, so with the rate at 0
+    its per-scan update is saved)."""
+    return Controller(config.controller, display_costmap=config.ros.costmap_rate_hz > 0)
 
 
 def warm_up(params: ControllerParams, cycles: int = 5) -> None:

@@ -65,6 +65,7 @@ from loadshare.ros.node_core import (
     ControllerCore,
     CycleCommands,
     CycleReport,
+    node_controller,
     node_setup,
     warm_up,
 )
@@ -181,7 +182,7 @@ class ControllerNode(LifecycleNode):
                 self._action_type = follow_joint_trajectory_type()
             controller = self._prebuilt
             if controller is None or controller.params != self.config.controller:
-                controller = Controller(self.config.controller)
+                controller = node_controller(self.config)
             self._prebuilt = None
         except LoadshareError as exc:
             self.get_logger().error(f"configure failed: {exc}")
