@@ -6,6 +6,7 @@ No ROS here: the core is driven with converted inputs, as the nodes' subscribers
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 import pytest
@@ -98,6 +99,50 @@ def test_a_node_that_never_publishes_the_costmap_does_not_keep_it_and_commands_t
     finally:
         shown.controller.close()
         hidden.controller.close()
+
+
+def test_the_status_comes_at_its_rate_and_in_every_cycle_it_changes(config: NodeConfig) -> None:
+    fast = dataclasses.replace(
+        config,
+        controller=dataclasses.replace(config.controller, rate_hz=500.0),
+        ros=dataclasses.replace(config.ros, diagnostics_rate_hz=2.0),
+    )
+    core = ControllerCore(fast)
+    assert core.status_every == 5  # 100 Hz of a 500 Hz loop
+    bench = _bench(core)
+    reading = bench.wrench_reading()
+    core.tare_requests.request(reading)
+    published, codes, diagnostics = [], [], []
+    try:
+        for k in range(60):
+            if k == 12:
+                core.enable(False)
+            if k == 14:
+                core.enable(True)
+            _feed(core, bench)
+            c = core.step(bench.t_s)
+            r = core.report(c)
+            codes.append(c.status.code)
+            diagnostics.append(r.publish_diagnostics)
+            if r.publish_status:
+                published.append(k)
+                assert r.values["t_s"] == c.t_s and "overruns" in r.values
+            else:
+                assert r.values == {}
+            bench.apply(c.twist_base, c.joint_velocities_radps, core.period_s)
+    finally:
+        core.controller.close()
+    changed = [k for k in range(1, 60) if codes[k] != codes[k - 1]]
+    assert 12 in changed and changed  # disabled at 12, and back
+    # every change and every /diagnostics cycle is published; between them every 5th cycle
+    assert set(changed) <= set(published) and 0 in published
+    assert {k for k in range(60) if diagnostics[k]} <= set(published)
+    assert all(1 <= b - a <= 5 for a, b in itertools.pairwise(published))
+    steady = [k for k in published if k > max(changed) + 5 and not diagnostics[k]]
+    assert steady and all((b - a) == 5 for a, b in itertools.pairwise(steady))
+    every = ControllerCore(dataclasses.replace(fast, ros=dataclasses.replace(fast.ros, status_rate_hz=0)))
+    assert every.status_every == 1
+    every.controller.close()
 
 
 def test_a_missing_input_stops_and_holds_the_arm_where_it_was_measured(config: NodeConfig) -> None:

@@ -128,7 +128,10 @@ class RosParams:
     trajectory_time_from_start_s: float = 0.01  # [s] time_from_start of the streamed point
     tare_window_s: float = 0.25  # [s] ~tare averages the readings of this window (0: next one)
     costmap_rate_hz: float = 5.0  # [Hz] OccupancyGrid publishing rate (0 = never)
-    diagnostics_rate_hz: float = 1.0  # [Hz] /diagnostics rate (0 = never); ~status: every cycle
+    diagnostics_rate_hz: float = 1.0  # [Hz] /diagnostics rate (0 = never)
+    # [Hz] ~status at most this often while its code, inputs, faults and enabled flag stay the
+    # same (a change is published in its cycle); 0 = every cycle
+    status_rate_hz: float = 100.0
     base_frame: str = "base_link"  # frame of cmd_vel, f_obs, f_ext (f_ext's origin: the grasp)
     odom_frame: str = "odom"  # frame of the costmap
 
@@ -166,7 +169,7 @@ class RosParams:
             "tare_window_s",
             require_scalar("tare_window_s", self.tare_window_s, min_value=0.0, max_value=10.0),
         )
-        for f in ("costmap_rate_hz", "diagnostics_rate_hz"):
+        for f in ("costmap_rate_hz", "diagnostics_rate_hz", "status_rate_hz"):
             _set(self, f, require_scalar(f, getattr(self, f), min_value=0.0, max_value=1000.0))
         for f in ("base_frame", "odom_frame"):
             v = getattr(self, f)

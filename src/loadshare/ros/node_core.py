@@ -153,6 +153,8 @@ class CycleReport:
         wrench_stamp_s: the stamp of the wrench the cycle used (its clock when none) [s].
         wrench_obs: (3,) F_obs (fx, fy, tau_z).
         publish_diagnostics: True when ``/diagnostics`` is due this cycle.
+        publish_status: True when ``~status`` is due this cycle (see :meth:`ControllerCore.report`;
+            ``values`` is empty when it is not).
         costmap: the costmap when it is due this cycle, else None.
     """
 
@@ -163,6 +165,7 @@ class CycleReport:
     wrench_obs: FloatArray
     publish_diagnostics: bool
     costmap: CostmapSnapshot | None = field(default=None)
+    publish_status: bool = True
 
 
 class ControllerCore:
@@ -191,6 +194,12 @@ class ControllerCore:
         self._last_t_s: float | None = None
         self._last_costmap_t_s = -math.inf
         self._last_diag_t_s = -math.inf
+        # ~status: every status_every-th cycle, and in any cycle whose state differs from the last
+        # one published (at most ros.status_rate_hz while nothing changes)
+        rate = config.ros.status_rate_hz
+        self.status_every = 1 if rate <= 0 else max(1, math.ceil(config.controller.rate_hz / rate - 1e-9))
+        self._cycles_since_status = 0
+        self._last_status_key: tuple[object, ...] | None = None
 
     # ------------------------------------------------------------------ inputs (any thread)
     def put_wrench(self, wrench: WrenchInput, frame_id: str = FT_FRAME) -> None:
@@ -293,6 +302,7 @@ class ControllerCore:
             self.controller.reset()
         self._last_t_s = None
         self._last_costmap_t_s = self._last_diag_t_s = -math.inf
+        self._last_status_key = None
 
     def clock_moved_back(self, t_s: float) -> bool:
         """Whether ``t_s`` is before the previous cycle's clock."""
@@ -369,24 +379,17 @@ class ControllerCore:
         )
 
     def report(self, c: CycleCommands) -> CycleReport:
-        """After the commands went out: record the loop timing and assemble the status."""
+        """After the commands went out: record the loop timing and assemble the status.
+
+        ``~status`` is due in every cycle whose code, inputs, faults or enabled flag differ from
+        the last status published (a fault is on the topic in the cycle it happens), in a cycle
+        that publishes ``/diagnostics``, and otherwise every ``status_every``-th cycle: at most
+        ``ros.status_rate_hz`` (100 Hz: every cycle of a 100 Hz loop, every 5th at 500 Hz, where
+        building and serialising its 30 key/values was a quarter of the cycle).
+        """
         self.timing.record(c.wall_start_s, time.perf_counter() - c.wall_start_s,
                            time.thread_time() - c.cpu_start_s)
         t_s, twist = c.t_s, c.twist_base
-        values: dict[str, object] = {
-            "enabled": c.enabled,
-            "t_s": t_s,
-            "dt_s": c.dt_s,
-            "safety_scale": c.commands.signals.safety_scale,
-            "cmd_vx_mps": float(twist[0]),
-            "cmd_vy_mps": float(twist[1]),
-            "cmd_wz_radps": float(twist[2]),
-        }
-        values.update(self.timing.summary(every=10))
-        for name, r in c.readings.items():
-            if r.value is not None:
-                values[f"age_{name}_s"] = t_s - r.value.stamp_s
-        values.update(self.inputs.counts())
         ros = self.config.ros
         diag = (
             ros.diagnostics_rate_hz > 0
@@ -394,6 +397,32 @@ class ControllerCore:
         )
         if diag:
             self._last_diag_t_s = t_s
+        st = c.status
+        key = (st.code, st.inputs, st.faults, c.enabled)
+        self._cycles_since_status += 1
+        due = (
+            diag
+            or key != self._last_status_key
+            or self._cycles_since_status >= self.status_every
+        )
+        values: dict[str, object] = {}
+        if due:
+            self._last_status_key = key
+            self._cycles_since_status = 0
+            values = {
+                "enabled": c.enabled,
+                "t_s": t_s,
+                "dt_s": c.dt_s,
+                "safety_scale": c.commands.signals.safety_scale,
+                "cmd_vx_mps": float(twist[0]),
+                "cmd_vy_mps": float(twist[1]),
+                "cmd_wz_radps": float(twist[2]),
+            }
+            values.update(self.timing.summary(every=10))
+            for name, r in c.readings.items():
+                if r.value is not None:
+                    values[f"age_{name}_s"] = t_s - r.value.stamp_s
+            values.update(self.inputs.counts())
         costmap = None
         if ros.costmap_rate_hz > 0 and t_s - self._last_costmap_t_s >= 1.0 / ros.costmap_rate_hz:
             self._last_costmap_t_s = t_s
@@ -411,6 +440,7 @@ class ControllerCore:
             wrench_obs=c.commands.signals.wrench_obs,
             publish_diagnostics=diag,
             costmap=costmap,
+            publish_status=due,
         )
 
 

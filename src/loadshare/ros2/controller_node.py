@@ -467,9 +467,10 @@ class ControllerNode(LifecycleNode):
         frame = ros.base_frame
         pubs["f_ext"].publish(convert.wrench_to_msg(r.wrench_ext, frame, r.wrench_stamp_s))
         pubs["f_obs"].publish(convert.planar_wrench_to_msg(r.wrench_obs, frame, c.t_s))
-        msg = status_to_msg(r.status, c.t_s, r.values, self._hardware_id())
-        pubs["status"].publish(msg)
-        if r.publish_diagnostics:
+        if r.publish_status:
+            msg = status_to_msg(r.status, c.t_s, r.values, self._hardware_id())
+            pubs["status"].publish(msg)
+        if r.publish_diagnostics:  # always with a status (ControllerCore.report)
             pubs["diagnostics"].publish(msg)
         if r.costmap is not None:
             cm = r.costmap

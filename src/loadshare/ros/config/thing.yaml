@@ -38,5 +38,6 @@ ros:
   tare_window_s: 0.25            # [s] ~tare averages the wrench readings of this window
   costmap_rate_hz: 5.0           # [Hz] ~costmap (0 = never)
   diagnostics_rate_hz: 1.0       # [Hz] /diagnostics (0 = never)
+  status_rate_hz: 100.0          # [Hz] ~status at most this often while it stays the same (a change: in its cycle; 0 = every cycle)
   base_frame: base_link
   odom_frame: odom

@@ -39,5 +39,6 @@ ros:
   tare_window_s: 0.25
   costmap_rate_hz: 5.0
   diagnostics_rate_hz: 1.0
+  status_rate_hz: 100.0
   base_frame: base_link
   odom_frame: odom
