@@ -122,6 +122,11 @@ class Controller:
         self._joint_upper_rad = np.asarray(self.params.limits.joint_upper_rad, dtype=np.float64)
         self._scan_points_odom: dict[str, FloatArray] = {}
         self._filter_points_odom: FloatArray = no_points()
+        # obstacle.scan_ingest = after_commands: the last cycle's scans, ingested by
+        # ingest_pending() (or first thing in the next step); a failure there, reported next cycle
+        self._defer_scans = self.params.obstacle.scan_ingest == "after_commands"
+        self._pending_scans: tuple[ControllerInputs, list[InputFault], FloatArray | None] | None = None
+        self._deferred_fault: InputFault | None = None
         # The obstacle model by name (obstacles/registry.py); the safety filter reads its points.
         self.obstacles: ObstacleModel = make_obstacle_model(
             self.params.obstacle.model,
@@ -283,10 +288,31 @@ class Controller:
             dt = self.params.dt_s  # a broken clock is not a reason to integrate garbage
         dt_used = min(max(dt, self.params.admittance.dt_min_s), self.params.admittance.dt_max_s)
         self._cycle_q_arm = None  # this cycle's valid joint measurement, once checked
+        self.ingest_pending()  # the previous cycle's scans, when its caller did not
         try:
             return self._cycle(inputs, dt, dt_used)
         except Exception as exc:  # every failure inside the cycle is a fault
             return self._internal_fault(inputs, exc, dt_used)
+
+    def ingest_pending(self) -> None:
+        """With ``obstacle.scan_ingest = after_commands``: feed the last step's new scans to the
+        obstacle model and the safety layer now, after its commands went out.
+
+        A ROS node calls it right after publishing; otherwise the next :meth:`step` calls it
+        first, so no scan is lost and the result is the same. Nothing to do: returns at once
+        (always so with ``in_cycle``). Never raises: a failure forgets the obstacles, as a
+        failure inside the cycle does, and the next step stops with it named.
+        """
+        pending, self._pending_scans = self._pending_scans, None
+        if pending is None:
+            return
+        try:
+            self._ingest_scans(*pending)
+        except Exception as exc:
+            message = " ".join(f"scan ingest failed: {type(exc).__name__}: {exc}".split())
+            self._deferred_fault = InputFault(StatusCode.INVALID_INPUT, "controller", message[:300])
+            with contextlib.suppress(Exception):
+                self._forget_obstacles()
 
     def _forget_obstacles(self) -> None:
         """Forget the obstacle model's map and memory, the safety layer's fused scans and points."""
@@ -295,6 +321,7 @@ class Controller:
             fusion.reset()
         self._scan_points_odom = {}
         self._filter_points_odom = no_points()
+        self._pending_scans = None
 
     def _internal_fault(
         self, inputs: ControllerInputs, exc: Exception, dt_used: float
@@ -333,8 +360,18 @@ class Controller:
                     f"t_s = {t_s:.4f}: must not go back from {self._last_t_s:.4f}",
                 ),
             )
-        # A good scan is never lost, even in a cycle that stops for another input.
-        self._ingest_scans(inputs, faults, T_base_grasp)
+        if self._deferred_fault is not None:  # the previous cycle's scans failed to go in
+            faults.insert(0, self._deferred_fault)
+            self._deferred_fault = None
+        # The model starts its cycle first (the thesis costmap publishes the map of the previous
+        # cycle's scans, one cycle late: loadshare.costmap.updater); this cycle's scans then go
+        # to it, now or, deferred, after the commands. A good scan is never lost, even in a cycle
+        # that stops for another input.
+        self.obstacles.start_cycle()
+        if self._defer_scans:
+            self._pending_scans = (inputs, list(faults), T_base_grasp)
+        else:
+            self._ingest_scans(inputs, faults, T_base_grasp)
         if faults:
             return self._stop(inputs, faults, dt_used)
         self._last_t_s = float(inputs.t_s)
@@ -559,12 +596,9 @@ class Controller:
     ) -> None:
         """Feed every valid new scan to the obstacle model and the safety layer.
 
-        The model starts its cycle first (the thesis costmap publishes the map of the previous
-        cycle's scans, one cycle late: :mod:`loadshare.costmap.updater`); this cycle's scans then
-        go to it. The field memory and the safety layer read the fused scans
-        (safety/scan_points.py), the costmap the raw ones.
+        The field memory and the safety layer read the fused scans (safety/scan_points.py), the
+        costmap the raw ones.
         """
-        self.obstacles.start_cycle()
         if any(f.input in ("odometry", "clock") for f in faults):
             return
         bad = {f.input for f in faults}

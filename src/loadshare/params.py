@@ -694,6 +694,16 @@ class ObstacleParams:
         ge=0.0,
     )
     enabled: bool = param(True, "", "false: F_obs = 0 (shows that the contact detector can fail)")
+    scan_ingest: str = param(
+        "in_cycle",
+        "",
+        "when a cycle's new scans reach the obstacle model and the safety layer: in_cycle (before "
+        "that cycle's commands) or after_commands (after them, by Controller.ingest_pending or "
+        "at the start of the next step: a scan acts one control period later, and a cycle that "
+        "brings one sends its commands without its cost; docs/ros.md)",
+        source="not in the thesis (issue 16)",
+        choices=("in_cycle", "after_commands"),
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)

@@ -58,7 +58,7 @@ def test_frontal_over_ros_stops_before_the_box_like_the_in_process_run(
     finally:
         stop_process(recorder)  # SIGINT: rosbag closes the bag
     ros = json.loads((out / "metrics.json").read_text())
-    local = run_scenario("frontal").metrics
+    local = run_scenario("frontal", load_node_config().controller).metrics  # the node's config
 
     assert ros["transport"] == "ros" and ros["ros_missed_ticks"] == 0
     assert ros["ros_unacknowledged"] == 0

@@ -18,8 +18,10 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from loadshare.kinematics import RobotModel
+from loadshare.ros.config import load_node_config
 from loadshare.ros2 import qos
 from loadshare.ros2.demo import ros2_demo
+from loadshare.ros2.env import default_config_path
 from loadshare.rotations import matrix_from_quat
 from loadshare.sim.runner import run_scenario
 from loadshare.tf_tree import robot_tf_tree
@@ -91,7 +93,8 @@ def test_ros2_demo_frontal_stops_short_of_the_box_exactly_like_the_in_process_ru
         executor.shutdown()
         listener.destroy_node()
     assert capsys.readouterr().out == ""  # json=True: stdout stays free for the caller's JSON
-    local = run_scenario("frontal").metrics
+    # the in-process run with the nodes' own controller parameters (the shipped thing.yaml)
+    local = run_scenario("frontal", load_node_config(default_config_path()).controller).metrics
     assert metrics["transport"] == "ros2"
     assert metrics["ros2_missed_ticks"] == 0 and metrics["ros2_unacknowledged"] == 0
     assert not metrics["collided"] and metrics["contacts"] == 0

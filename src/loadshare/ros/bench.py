@@ -1,8 +1,10 @@
 """ROS benchmark: WrenchStamped → cmd_vel latency on loopback; the loop's achieved rate and jitter.
 
-:func:`ros_latency` starts a private master and, one after the other, three ``loadshare_node``
-processes on the wall clock (no /clock): ``trigger: wrench`` at 100 Hz (the FT sensor clocks the
-loop), ``trigger: timer`` at 100 Hz and at 500 Hz. A driver process (this module run as
+:func:`ros_latency` starts a private master and, one after the other, four ``loadshare_node``
+processes on the wall clock (no /clock), each with the shipped ``thing.yaml`` (the node as a user
+launches it) and its loop settings: ``trigger: wrench`` at 100 Hz (the FT sensor clocks the loop),
+the same with ``obstacle.scan_ingest: after_commands`` (the option that ingests a cycle's scans
+after its commands), ``trigger: timer`` at 100 Hz and at 500 Hz. A driver process (this module run as
 ``python -m loadshare.ros.bench --driver``) plays a robot standing still: FT wrench at 100 Hz,
 joint states and odometry at 100 Hz, a 1081-beam scan at 33 Hz, all stamped with the wall clock.
 It reports, per run:
@@ -30,6 +32,7 @@ from typing import Any
 
 import yaml
 
+from loadshare.ros.config import default_config_path
 from loadshare.ros.master import RosError, RosMaster, start_process, stop_process
 
 
@@ -48,7 +51,8 @@ def ros_latency(
 
     Returns:
         ``ros_latency_ms_p50``/``_p99`` (wrench-triggered loop),
-        ``ros_latency_timer_ms_p50``/``_p99``
+        ``ros_latency_after_commands_ms_p50``/``_p99`` (the same with the scans ingested after
+        the commands), ``ros_latency_timer_ms_p50``/``_p99``
         (100 Hz timer), and per timer rate R: ``ros_loop_rate_hz_R``, ``ros_loop_jitter_ms_R``
         (std of the cmd_vel period at the subscriber), ``ros_loop_period_max_ms_R``,
         ``ros_node_step_ms_p50_R``/``_p99_R`` (the node's last 500 cycles, wall time) and
@@ -57,17 +61,23 @@ def ros_latency(
         ``ros_node_cycles_R`` (cycles longer than the period, and all cycles, within the measuring
         window), ``ros_node_overruns_total_R`` (since the node started, its start-up included).
     """
-    runs: list[tuple[str, float, str]] = [("wrench", 100.0, "trigger")]
-    runs += [("timer", float(r), f"timer_{r:g}") for r in rates_hz]
+    runs: list[tuple[str, float, str, str | None]] = [
+        ("wrench", 100.0, "trigger", None),
+        ("wrench", 100.0, "trigger_after_commands", "after_commands"),
+    ]
+    runs += [("timer", float(r), f"timer_{r:g}", None) for r in rates_hz]
     out: dict[str, Any] = {}
     with tempfile.TemporaryDirectory(prefix="loadshare-ros-bench-") as tmp:
         run_dir = Path(tmp)
         master = RosMaster(run_dir).start()
         try:
-            for trigger, rate, label in runs:
-                res = _measure(master, run_dir / label, trigger, rate, duration_s, timeout_s)
+            for trigger, rate, label, ingest in runs:
+                res = _measure(
+                    master, run_dir / label, trigger, rate, duration_s, timeout_s, ingest
+                )
                 if trigger == "wrench":
-                    out["ros_latency_ms_p50"], out["ros_latency_ms_p99"] = (
+                    key = "ros_latency" if ingest is None else f"ros_latency_{ingest}"
+                    out[f"{key}_ms_p50"], out[f"{key}_ms_p99"] = (
                         res["latency_ms_p50"],
                         res["latency_ms_p99"],
                     )
@@ -98,13 +108,17 @@ def _measure(
     rate_hz: float,
     duration_s: float,
     timeout_s: float,
+    scan_ingest: str | None = None,
 ) -> dict[str, Any]:
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg = run_dir / "node.yaml"
-    cfg.write_text(
-        yaml.safe_dump({"rate_hz": rate_hz, "ros": {"trigger": trigger, "costmap_rate_hz": 1.0}})
-    )
-    node_name = f"ls_bench_{trigger}_{rate_hz:g}"
+    data = yaml.safe_load(default_config_path().read_text())  # the shipped node configuration
+    data["rate_hz"] = rate_hz
+    data["ros"].update(trigger=trigger, costmap_rate_hz=1.0)
+    if scan_ingest is not None:
+        data.setdefault("obstacle", {})["scan_ingest"] = scan_ingest
+    cfg.write_text(yaml.safe_dump(data))
+    node_name = f"ls_bench_{run_dir.name}"
     node = start_process(
         [
             sys.executable,

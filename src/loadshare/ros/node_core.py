@@ -379,7 +379,8 @@ class ControllerCore:
         )
 
     def report(self, c: CycleCommands) -> CycleReport:
-        """After the commands went out: record the loop timing and assemble the status.
+        """After the commands went out: ingest a deferred scan (``obstacle.scan_ingest``), record
+        the loop timing (the cycle with that ingest) and assemble the status.
 
         ``~status`` is due in every cycle whose code, inputs, faults or enabled flag differ from
         the last status published (a fault is on the topic in the cycle it happens), in a cycle
@@ -387,6 +388,8 @@ class ControllerCore:
         ``ros.status_rate_hz`` (100 Hz: every cycle of a 100 Hz loop, every 5th at 500 Hz, where
         building and serialising its 30 key/values was a quarter of the cycle).
         """
+        with self.lock:  # obstacle.scan_ingest = after_commands: the cycle's scans go in now
+            self.controller.ingest_pending()
         self.timing.record(c.wall_start_s, time.perf_counter() - c.wall_start_s,
                            time.thread_time() - c.cpu_start_s)
         t_s, twist = c.t_s, c.twist_base

@@ -13,6 +13,9 @@ watchdog:                      # an input older than its timeout stops base and 
   joints_timeout_s: 0.05       # [s] ~6 periods of the 125 Hz UR joint states
   future_tolerance_s: 0.01     # [s] a stamp further ahead of the ROS clock is invalid
 
+# obstacle: {scan_ingest: after_commands}   # a cycle's scans after its commands: cmd_vel leaves
+#   without their cost, they act one period later (docs/ros.md, "Scan ingest after the commands")
+
 ros:
   topics:
     wrench: /robotiq_ft_wrench                                   # robotiq_ft_sensor rq_sensor

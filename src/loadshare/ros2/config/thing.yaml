@@ -14,6 +14,9 @@ watchdog:                      # an input older than its timeout stops base and 
   joints_timeout_s: 0.05
   future_tolerance_s: 0.01
 
+# obstacle: {scan_ingest: after_commands}   # a cycle's scans after its commands: cmd_vel leaves
+#   without their cost, they act one period later (docs/ros.md, "Scan ingest after the commands")
+
 ros:
   topics:
     wrench: /robotiq_ft_wrench                                  # FT 300 driver, WrenchStamped
