@@ -85,3 +85,6 @@ def test_bench_json_has_every_spec_key() -> None:
     # issue 16: the defaults' step printed against the thesis chain measured in the same run
     ratio = figures["control_step_us_p50"] / figures["control_step_no_safety_us_p50"]
     assert figures["control_step_over_thesis_p50"] == pytest.approx(ratio, rel=1e-12)
+    # and the same step after a 100 Hz loop's pause, against the back-to-back one
+    paced = figures["control_step_paced_us_p50"] / figures["control_step_us_p50"]
+    assert figures["control_step_paced_over_back_to_back_p50"] == pytest.approx(paced, rel=1e-12)

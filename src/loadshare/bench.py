@@ -54,33 +54,44 @@ def _bench_scene(params: ControllerParams | None = None) -> tuple[Controller, Sy
     return controller, bench
 
 
-def bench_control_step(n: int = 2000) -> dict[str, float]:
+def bench_control_step(n: int = 2000, n_paced: int = 200) -> dict[str, float]:
     """Median/p99 of one ``Controller.step`` without a costmap update (no new scan) [µs].
 
     With the default parameters (field model, safety filter on), and the thesis' chain alone
-    (thesis obstacle model, filter off: ``control_step_no_safety_us_*``, issue 2's figure).
+    (thesis obstacle model, filter off: ``control_step_no_safety_us_*``, issue 2's figure). The
+    steps run back to back. ``*_paced_*``: the same with a 9 ms pause before each step, as a
+    100 Hz loop idles between its cycles; on a shared VM its caches cool meanwhile, and the same
+    step costs more (session 11: about twice, spinning through the pause as much as sleeping).
     """
-    full = _control_step_samples(n, ControllerParams())
-    bare = _control_step_samples(
-        n,
-        ControllerParams(
-            obstacle=ObstacleParams(model="thesis"), safety=SafetyParams(enabled=False)
-        ),
+    default = ControllerParams()
+    thesis = ControllerParams(
+        obstacle=ObstacleParams(model="thesis"), safety=SafetyParams(enabled=False)
     )
+    full = _control_step_samples(n, default)
+    bare = _control_step_samples(n, thesis)
+    full_paced = _control_step_samples(n_paced, default, pause_s=0.009)
+    bare_paced = _control_step_samples(n_paced, thesis, pause_s=0.009)
     return {"control_step_us_p50": full[0], "control_step_us_p99": full[1],
             "control_step_no_safety_us_p50": bare[0], "control_step_no_safety_us_p99": bare[1],
             # issue 16: the defaults against the thesis chain, measured in this run
             "control_step_over_thesis_p50": full[0] / bare[0],
-            "control_step_over_thesis_p99": full[1] / bare[1]}
+            "control_step_over_thesis_p99": full[1] / bare[1],
+            "control_step_paced_us_p50": full_paced[0], "control_step_paced_us_p99": full_paced[1],
+            "control_step_no_safety_paced_us_p50": bare_paced[0],
+            "control_step_paced_over_back_to_back_p50": full_paced[0] / full[0]}
 
 
-def _control_step_samples(n: int, params: ControllerParams) -> tuple[float, float]:
+def _control_step_samples(
+    n: int, params: ControllerParams, pause_s: float = 0.0
+) -> tuple[float, float]:
     controller, bench = _bench_scene(params)
     controller.step(bench.inputs(with_scan=True), 0.01)
     t_scan_s = bench.t_s
     samples = []
     for _ in range(n):
         inputs = bench.inputs(with_scan=False)
+        if pause_s > 0.0:
+            time.sleep(pause_s)
         t0 = time.perf_counter()
         cmd = controller.step(inputs, 0.01)
         samples.append(time.perf_counter() - t0)
@@ -88,6 +99,7 @@ def _control_step_samples(n: int, params: ControllerParams) -> tuple[float, floa
         if bench.t_s - t_scan_s > 0.1:  # keep the scan fresh, off the clock
             controller.step(bench.inputs(with_scan=True), 0.0)
             t_scan_s = bench.t_s
+    controller.close()
     return _percentiles_us(samples)
 
 
