@@ -60,8 +60,9 @@ def bench_control_step(n: int = 2000, n_paced: int = 200) -> dict[str, float]:
     With the default parameters (field model, safety filter on), and the thesis' chain alone
     (thesis obstacle model, filter off: ``control_step_no_safety_us_*``, issue 2's figure). The
     steps run back to back. ``*_paced_*``: the same with a 9 ms pause before each step, as a
-    100 Hz loop idles between its cycles; on a shared VM its caches cool meanwhile, and the same
-    step costs more (session 11: about twice, spinning through the pause as much as sleeping).
+    100 Hz loop idles between its cycles. On the project's VM the same step then costs about 2.5
+    times as much (session 11; a busy spin through the pause as much as a sleep), so the paced
+    figure is the one that predicts a 100 Hz node's cycle.
     """
     default = ControllerParams()
     thesis = ControllerParams(
