@@ -63,21 +63,21 @@ def test_the_deferred_scans_reach_the_model_as_the_same_points_to_the_bit(model)
     in_cycle = Controller(_params("in_cycle"), robot_model=model)
     bench = _bench(model)
     seen = 0
+    before = in_cycle.obstacles.points_odom.copy()  # the in-cycle model after the previous cycle
     try:
         for k in range(80):
             inputs = bench.inputs(with_scan=_with_scan(k))
             deferred.step(inputs, DT)
             in_cycle.step(inputs, DT)
-            if inputs.scan is not None and k > 0:
-                # before the ingest the deferred model has not got this cycle's scan yet
-                assert not np.array_equal(
-                    deferred.obstacles.points_odom, in_cycle.obstacles.points_odom
-                ) or len(in_cycle.obstacles.points_odom) == 0
+            # when its commands are out, the deferred model holds what the in-cycle one held a
+            # cycle earlier; after the ingest, what it holds now
+            np.testing.assert_array_equal(deferred.obstacles.points_odom, before, err_msg=f"{k}")
             deferred.ingest_pending()
             np.testing.assert_array_equal(
                 deferred.obstacles.points_odom, in_cycle.obstacles.points_odom, err_msg=f"{k}"
             )
-            seen = max(seen, len(in_cycle.obstacles.points_odom))
+            before = in_cycle.obstacles.points_odom.copy()
+            seen = max(seen, len(before))
             bench.apply(TWIST, np.zeros(6), DT)
     finally:
         deferred.close()
