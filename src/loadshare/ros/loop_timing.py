@@ -37,7 +37,6 @@ class LoopTiming:
         self._steps_s = np.zeros(self._window)
         self._step_cpu_s = np.full(self._window, np.nan)
         self._n_periods = 0
-        self._n_cpu = 0
         self._last_start_s: float | None = None
         self.cycles = 0
         self.overruns = 0
@@ -56,7 +55,6 @@ class LoopTiming:
         self._steps_s[slot] = step_duration_s
         if step_cpu_s is not None:
             self._step_cpu_s[slot] = step_cpu_s
-            self._n_cpu += 1
         else:
             self._step_cpu_s[slot] = np.nan
         self.cycles += 1
@@ -92,7 +90,7 @@ class LoopTiming:
             out["step_ms_p99"] = 1e3 * percentile_of_sorted(s, 99)
             out["step_ms_max"] = float(1e3 * s[-1])
         cpu = self._step_cpu_s[:n]
-        cpu = cpu[~np.isnan(cpu)] if self._n_cpu else cpu[:0]
+        cpu = cpu[~np.isnan(cpu)]  # the cycles with a CPU time
         if cpu.size:
             c = np.sort(cpu)
             out["step_cpu_ms_p50"] = 1e3 * percentile_of_sorted(c, 50)
