@@ -88,3 +88,13 @@ def test_bench_json_has_every_spec_key() -> None:
     # and the same step after a 100 Hz loop's pause, against the back-to-back one
     paced = figures["control_step_paced_us_p50"] / figures["control_step_us_p50"]
     assert figures["control_step_paced_over_back_to_back_p50"] == pytest.approx(paced, rel=1e-12)
+    spin = figures["control_step_spin_paced_us_p50"] / figures["control_step_us_p50"]
+    assert figures["control_step_spin_paced_over_back_to_back_p50"] == pytest.approx(spin, rel=1e-12)
+    cold = figures["control_step_cold_us_p50"] / figures["control_step_us_p50"]
+    assert figures["control_step_cold_over_back_to_back_p50"] == pytest.approx(cold, rel=1e-12)
+    cold_thesis = figures["control_step_cold_us_p50"] / figures["control_step_no_safety_cold_us_p50"]
+    assert figures["control_step_cold_over_thesis_p50"] == pytest.approx(cold_thesis, rel=1e-12)
+    # the machine's yardstick, timed the same three ways in the same run
+    for mode in ("", "spin_"):
+        ratio = figures[f"reference_loop_{mode}paced_us_p50"] / figures["reference_loop_us_p50"]
+        assert figures[f"reference_loop_{mode}paced_over_back_to_back_p50"] == pytest.approx(ratio, rel=1e-12)

@@ -59,10 +59,17 @@ def bench_control_step(n: int = 2000, n_paced: int = 200) -> dict[str, float]:
 
     With the default parameters (field model, safety filter on), and the thesis' chain alone
     (thesis obstacle model, filter off: ``control_step_no_safety_us_*``, issue 2's figure). The
-    steps run back to back. ``*_paced_*``: the same with a 9 ms pause before each step, as a
-    100 Hz loop idles between its cycles. On the project's VM the same step then costs about 2.5
-    times as much (session 11; a busy spin through the pause as much as a sleep), so the paced
-    figure is the one that predicts a 100 Hz node's cycle.
+    steps run back to back. Three more figures of the defaults say what a real loop pays:
+
+    - ``*_paced_*``: a 9 ms sleep before each step, as a 100 Hz loop idles between its cycles
+      (the figure that predicts a 100 Hz node's cycle);
+    - ``*_spin_paced_*``: a 9 ms busy wait instead (the core never idles);
+    - ``*_cold_*``: the caches evicted before each step (a 64 MB array read), so the step runs
+      from memory: the cost of its footprint, code and data, whatever the machine's idle does.
+
+    ``reference_loop_*``: a fixed loop of plain float arithmetic (no numpy, no allocation, a
+    working set of a few cache lines) after the same sleep and busy wait, in the same run: how
+    much the machine itself slows any code after an idle period.
     """
     default = ControllerParams()
     thesis = ControllerParams(
@@ -72,6 +79,10 @@ def bench_control_step(n: int = 2000, n_paced: int = 200) -> dict[str, float]:
     bare = _control_step_samples(n, thesis)
     full_paced = _control_step_samples(n_paced, default, pause_s=0.009)
     bare_paced = _control_step_samples(n_paced, thesis, pause_s=0.009)
+    full_spin = _control_step_samples(n_paced, default, pause_s=0.009, spin=True)
+    full_cold = _control_step_samples(n_paced, default, evict=True)
+    bare_cold = _control_step_samples(n_paced, thesis, evict=True)
+    reference = _reference_loop_p50_us(n_paced)
     return {"control_step_us_p50": full[0], "control_step_us_p99": full[1],
             "control_step_no_safety_us_p50": bare[0], "control_step_no_safety_us_p99": bare[1],
             # issue 16: the defaults against the thesis chain, measured in this run
@@ -79,12 +90,72 @@ def bench_control_step(n: int = 2000, n_paced: int = 200) -> dict[str, float]:
             "control_step_over_thesis_p99": full[1] / bare[1],
             "control_step_paced_us_p50": full_paced[0], "control_step_paced_us_p99": full_paced[1],
             "control_step_no_safety_paced_us_p50": bare_paced[0],
-            "control_step_paced_over_back_to_back_p50": full_paced[0] / full[0]}
+            "control_step_paced_over_back_to_back_p50": full_paced[0] / full[0],
+            "control_step_spin_paced_us_p50": full_spin[0],
+            "control_step_spin_paced_over_back_to_back_p50": full_spin[0] / full[0],
+            "control_step_cold_us_p50": full_cold[0], "control_step_cold_us_p99": full_cold[1],
+            "control_step_no_safety_cold_us_p50": bare_cold[0],
+            "control_step_cold_over_back_to_back_p50": full_cold[0] / full[0],
+            "control_step_cold_over_thesis_p50": full_cold[0] / bare_cold[0],
+            # the machine: the same pauses before a loop of plain float arithmetic
+            "reference_loop_us_p50": reference["none"],
+            "reference_loop_paced_us_p50": reference["sleep"],
+            "reference_loop_spin_paced_us_p50": reference["spin"],
+            "reference_loop_paced_over_back_to_back_p50": reference["sleep"] / reference["none"],
+            "reference_loop_spin_paced_over_back_to_back_p50": reference["spin"] / reference["none"]}
+
+
+def _pause(pause_s: float, spin: bool) -> None:
+    """Sleep ``pause_s``, or (``spin``) busy-wait it on the clock."""
+    if not spin:
+        time.sleep(pause_s)
+        return
+    t_end = time.perf_counter() + pause_s
+    while time.perf_counter() < t_end:
+        pass
+
+
+_EVICT_BYTES = 64 * 1024 * 1024  # more than any last-level cache this code runs on
+
+
+def _evict_caches(buffer: np.ndarray) -> None:
+    """Read ``buffer`` through (the caches then hold it instead of what ran before)."""
+    float(buffer.sum())
+
+
+def _reference_work() -> float:
+    """About 400 µs of plain float arithmetic in the interpreter, as long as a step of the
+    defaults (the bench's yardstick of the machine)."""
+    total = 0.0
+    for i in range(8000):
+        total += i * 0.5
+    return total
+
+
+def _reference_loop_p50_us(n: int) -> dict[str, float]:
+    """Medians of :func:`_reference_work` [µs]: back to back (``none``), after a 9 ms sleep
+    (``sleep``) and after a 9 ms busy wait (``spin``), ``n`` each. The three run in rounds of 20
+    (sleep, spin, then back to back: the busy wait keeps the core awake) so that the machine's
+    swings of speed over seconds fall on all three alike."""
+    samples: dict[str, list[float]] = {"sleep": [], "spin": [], "none": []}
+    for _ in range(max(1, n // 20)):
+        for mode, values in samples.items():
+            for _ in range(20):
+                if mode != "none":
+                    _pause(0.009, spin=mode == "spin")
+                t0 = time.perf_counter()
+                _reference_work()
+                values.append(time.perf_counter() - t0)
+    return {mode: _percentiles_us(values)[0] for mode, values in samples.items()}
 
 
 def _control_step_samples(
-    n: int, params: ControllerParams, pause_s: float = 0.0
+    n: int, params: ControllerParams, pause_s: float = 0.0, spin: bool = False,
+    evict: bool = False,
 ) -> tuple[float, float]:
+    """Median and p99 [µs] of ``n`` steps: back to back, after a pause of ``pause_s`` (a sleep,
+    or a busy wait with ``spin``), or after the caches were evicted (``evict``)."""
+    buffer = np.ones(_EVICT_BYTES // 8) if evict else None
     controller, bench = _bench_scene(params)
     controller.step(bench.inputs(with_scan=True), 0.01)
     t_scan_s = bench.t_s
@@ -92,7 +163,9 @@ def _control_step_samples(
     for _ in range(n):
         inputs = bench.inputs(with_scan=False)
         if pause_s > 0.0:
-            time.sleep(pause_s)
+            _pause(pause_s, spin)
+        if buffer is not None:
+            _evict_caches(buffer)
         t0 = time.perf_counter()
         cmd = controller.step(inputs, 0.01)
         samples.append(time.perf_counter() - t0)
