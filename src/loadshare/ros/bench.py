@@ -167,7 +167,7 @@ def _driver(node: str, duration_s: float) -> dict[str, Any]:
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Twist
 
-    from loadshare.ros.bench_core import LatencyProbe
+    from loadshare.ros.bench_core import LatencyProbe, node_statistics
     from loadshare.ros.config import load_node_config
     from loadshare.ros.lockstep import LockstepDriver, resolve_node_topic
 
@@ -196,28 +196,7 @@ def _driver(node: str, duration_s: float) -> dict[str, Any]:
         time.sleep(0.02)
     probe.drive(drv, lambda: rospy.get_rostime().to_sec(), duration_s)
     res = probe.summary()
-    status, first = res.pop("status"), res.pop("status_first")
-    node_stats: dict[str, Any] = {
-        key: float(status[key])
-        for key in (
-            "rate_hz",
-            "period_jitter_ms",
-            "step_ms_p50",
-            "step_ms_p99",
-            "step_ms_max",
-            "step_cpu_ms_p50",
-            "step_cpu_ms_p99",
-            "overruns",
-        )
-        if key in status
-    }
-    # The node's counters run from its start (its first cycles load the compiled kernels' caches);
-    # what the measuring window saw is the difference of the last and the first status in it.
-    for key in ("overruns", "cycles"):
-        if key in status and key in first:
-            node_stats[f"{key}_total"] = float(status[key])
-            node_stats[key] = float(status[key]) - float(first[key])
-    node_stats["code"] = status.get("code", "")
+    node_stats = node_statistics(res.pop("status"), res.pop("status_first"))
     rospy.signal_shutdown("benchmark done")
     return {**res, "node": node_stats}
 

@@ -35,6 +35,27 @@ def percentiles_ms(values_s: list[float]) -> tuple[float | None, float | None]:
     return float(np.percentile(a, 50)), float(np.percentile(a, 99))
 
 
+_NODE_FIGURES = (
+    "rate_hz", "period_jitter_ms", "step_ms_p50", "step_ms_p99", "step_ms_max",
+    "step_cpu_ms_p50", "step_cpu_ms_p99", "overruns",
+)
+
+
+def node_statistics(status: dict[str, str], first: dict[str, str]) -> dict[str, Any]:
+    """The node's loop figures from its last status while measuring (``status``) and its first
+    (``first``): the loop statistics of its last cycles as floats, and ``overruns`` and
+    ``cycles`` within the measuring window (the last minus the first; the node's counters run
+    from its start, whose first cycles load the compiled kernels' caches) with ``*_total`` since
+    the start, and ``code``."""
+    out: dict[str, Any] = {key: float(status[key]) for key in _NODE_FIGURES if key in status}
+    for key in ("overruns", "cycles"):
+        if key in status and key in first:
+            out[f"{key}_total"] = float(status[key])
+            out[key] = float(status[key]) - float(first[key])
+    out["code"] = status.get("code", "")
+    return out
+
+
 class LatencyProbe:
     """cmd_vel arrivals against the newest wrench's publish time, and the node's status."""
 

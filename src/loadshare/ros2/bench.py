@@ -6,7 +6,10 @@
 module with ``--driver``) that plays a robot standing still: FT wrench, joint states and odometry at
 100 Hz and a 1081-beam scan at 33 Hz, sensor-data QoS. For every cmd_vel it records its arrival
 minus the publish time of the newest wrench before it (transport + one controller cycle +
-transport). Numbers are printed by ``loadshare bench``, never asserted.
+transport). Then, one after the other, a node with ``trigger: timer`` at each rate of
+``rates_hz`` (500 Hz: issue 16's "10 s run of the node at 500 Hz", as ROS 1's bench), whose loop
+figures and overruns within the window come from its status topic. Numbers are printed by
+``loadshare bench``, never asserted.
 """
 
 from __future__ import annotations
@@ -25,23 +28,65 @@ from loadshare.ros.master import start_process, stop_process
 from loadshare.ros2.env import Ros2Error, default_config_path, ros2_env, ros2_python
 
 
-def ros2_latency(duration_s: float = 4.0, timeout_s: float = 120.0) -> dict[str, Any]:
-    """Measure the ROS 2 node's wrench → cmd_vel latency (see the module docstring).
+def ros2_latency(
+    duration_s: float = 4.0,
+    *,
+    rates_hz: tuple[float, ...] = (500.0,),
+    timer_duration_s: float = 10.0,
+    timeout_s: float = 120.0,
+) -> dict[str, Any]:
+    """Measure the ROS 2 node (see the module docstring).
+
+    Args:
+        duration_s: measuring time of the wrench-triggered run [s].
+        rates_hz: loop rates of the ``trigger: timer`` runs (issue 16's 500 Hz by default).
+        timer_duration_s: measuring time of each timer run [s] (issue 16's 10 s).
+        timeout_s: wall-clock limit of each driver [s].
 
     Returns:
         ``ros2_latency_ms_p50``/``_p99``, ``ros2_loop_rate_hz`` (cmd_vel rate at the subscriber),
-        ``ros2_node_step_ms_p99`` (wall time) with ``ros2_node_step_cpu_ms_p99`` (the control
-        thread's CPU time) and ``ros2_n_cmd_vel``.
+        ``ros2_node_step_ms_p50``/``_p99`` (wall time) with ``ros2_node_step_cpu_ms_p50``/``_p99``
+        (the control thread's CPU time), ``ros2_n_cmd_vel`` and ``ros2_node_code`` of the
+        wrench-triggered run; per timer rate R: ``ros2_loop_rate_hz_R``, ``ros2_loop_jitter_ms_R``,
+        ``ros2_node_step_ms_p50_R``/``_p99_R``, ``ros2_node_step_cpu_ms_p50_R``/``_p99_R``,
+        ``ros2_node_overruns_R`` and ``ros2_node_cycles_R`` (within the measuring window) and
+        ``ros2_node_overruns_total_R`` (since the node started).
 
     Raises:
         Ros2Error: no ROS 2 environment, or a process failed.
     """
+    res = _measure("wrench", 100.0, duration_s, timeout_s)
+    node = res["node"]
+    out: dict[str, Any] = {
+        "ros2_latency_ms_p50": res["latency_ms_p50"],
+        "ros2_latency_ms_p99": res["latency_ms_p99"],
+        "ros2_n_cmd_vel": res["n_cmd_vel"],
+        "ros2_loop_rate_hz": res["rate_hz"],
+        "ros2_node_step_ms_p50": node.get("step_ms_p50"),
+        "ros2_node_step_ms_p99": node.get("step_ms_p99"),
+        "ros2_node_step_cpu_ms_p50": node.get("step_cpu_ms_p50"),
+        "ros2_node_step_cpu_ms_p99": node.get("step_cpu_ms_p99"),
+        "ros2_node_code": node.get("code", ""),
+    }
+    for rate in rates_hz:
+        res = _measure("timer", float(rate), timer_duration_s, timeout_s)
+        node, r = res["node"], f"{rate:g}"
+        out[f"ros2_loop_rate_hz_{r}"] = res["rate_hz"]
+        out[f"ros2_loop_jitter_ms_{r}"] = res["period_jitter_ms"]
+        for key in ("step_ms_p50", "step_ms_p99", "step_cpu_ms_p50", "step_cpu_ms_p99",
+                    "overruns", "cycles", "overruns_total"):
+            out[f"ros2_node_{key}_{r}"] = node.get(key)
+    return out
+
+
+def _measure(trigger: str, rate_hz: float, duration_s: float, timeout_s: float) -> dict[str, Any]:
+    """One run: the shipped node configuration at ``rate_hz`` with ``trigger``, and the driver."""
     python = ros2_python()
     with tempfile.TemporaryDirectory(prefix="loadshare-ros2-bench-") as tmp:
         run_dir = Path(tmp)
         data = yaml.safe_load(default_config_path().read_text())
-        data["rate_hz"] = 100.0
-        data["ros"].update(trigger="wrench", costmap_rate_hz=1.0)
+        data["rate_hz"] = rate_hz
+        data["ros"].update(trigger=trigger, costmap_rate_hz=1.0)
         cfg = run_dir / "node.yaml"
         cfg.write_text(yaml.safe_dump(data))
         env = ros2_env(run_dir / "log")
@@ -57,13 +102,15 @@ def ros2_latency(duration_s: float = 4.0, timeout_s: float = 120.0) -> dict[str,
                 argv, env=env, capture_output=True, text=True, timeout=timeout_s, check=False
             )
         except subprocess.TimeoutExpired:
-            raise Ros2Error("ROS 2 benchmark driver timed out") from None
+            raise Ros2Error(
+                f"ROS 2 benchmark driver ({trigger}, {rate_hz:g} Hz) timed out"
+            ) from None
         finally:
             stop_process(node)
         if driver.returncode != 0:
             raise Ros2Error(f"ROS 2 benchmark driver failed: {driver.stderr.strip()[-500:]}")
-    res: dict[str, Any] = json.loads(driver.stdout.strip().splitlines()[-1])
-    return {f"ros2_{k}": v for k, v in res.items()}
+    result: dict[str, Any] = json.loads(driver.stdout.strip().splitlines()[-1])
+    return result
 
 
 def _driver(config_path: str, duration_s: float) -> dict[str, Any]:
@@ -73,7 +120,7 @@ def _driver(config_path: str, duration_s: float) -> dict[str, Any]:
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Twist
 
-    from loadshare.ros.bench_core import LatencyProbe
+    from loadshare.ros.bench_core import LatencyProbe, node_statistics
     from loadshare.ros.config import load_node_config
     from loadshare.ros2 import qos
     from loadshare.ros2.lockstep import LockstepDriver, resolve_node_topic
@@ -97,18 +144,8 @@ def _driver(config_path: str, duration_s: float) -> dict[str, Any]:
         drv.close()
         rclpy.shutdown()
     res = probe.summary()
-    status = res["status"]
-    return {
-        "latency_ms_p50": res["latency_ms_p50"],
-        "latency_ms_p99": res["latency_ms_p99"],
-        "n_cmd_vel": res["n_cmd_vel"],
-        "loop_rate_hz": res["rate_hz"],
-        "node_step_ms_p99": float(status["step_ms_p99"]) if "step_ms_p99" in status else None,
-        "node_step_cpu_ms_p99": (
-            float(status["step_cpu_ms_p99"]) if "step_cpu_ms_p99" in status else None
-        ),
-        "node_code": status.get("code", ""),
-    }
+    node = node_statistics(res.pop("status"), res.pop("status_first"))
+    return {**res, "node": node}
 
 
 def main(argv: list[str] | None = None) -> int:
