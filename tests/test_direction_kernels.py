@@ -1,5 +1,8 @@
 """The compiled direction proposal (issue 16) equals the numpy proposal it replaced (tests/reference),
-to the bit, on seeded random walls, posts and pulls."""
+on seeded random walls, posts and pulls: to the bit, except the face angle, which the compiled step
+takes from the closed-form least-squares slope where the reference calls ``np.polyfit``: within
+1e-12 rad (measured: 1e-14). Only thresholds read the angle (``face_angle_on_rad``,
+``face_angle_off_rad``), and every decision, force and state is checked to the bit."""
 
 from __future__ import annotations
 
@@ -13,6 +16,17 @@ from loadshare.obstacles.direction import DirectionProposal, free_lane_shifts
 from loadshare.params import FieldParams
 from reference.direction_proposal import DirectionProposal as ReferenceProposal
 from reference.direction_proposal import free_lane_shifts as reference_free_lane_shifts
+
+ANGLE_TOLERANCE_RAD = 1e-12
+
+
+def _assert_same_result(a: object, b: object) -> None:
+    for f in dataclasses.fields(a):  # type: ignore[arg-type]
+        if f.name == "face_angle_rad":
+            np.testing.assert_allclose(getattr(a, f.name), getattr(b, f.name), rtol=0.0,
+                                       atol=ANGLE_TOLERANCE_RAD, err_msg=f.name)
+        else:
+            np.testing.assert_array_equal(getattr(a, f.name), getattr(b, f.name), err_msg=f.name)
 
 
 def _world(rng: np.random.Generator) -> np.ndarray:
@@ -44,9 +58,31 @@ def test_compiled_proposal_equals_the_numpy_reference(seed: int, with_board: boo
         wrench = np.array([force * math.cos(angle), force * math.sin(angle), 0.0, 0.0, 0.0, 0.0])
         a = ours.update(pose, wrench, pts, 0.01, board)
         b = ref.update(pose, wrench, pts, 0.01, board)
-        for f in dataclasses.fields(a):
-            np.testing.assert_array_equal(getattr(a, f.name), getattr(b, f.name), err_msg=f.name)
+        _assert_same_result(a, b)
         pose = pose + np.array([0.002 * math.cos(angle), 0.002 * math.sin(angle), rng.normal(0.0, 0.003)])
+
+
+def test_the_face_slope_is_numpys_line_fit_to_1e_12() -> None:
+    """The closed-form slope against ``np.polyfit(x, y, 1)[0]``: faces of 3 to 300 points, 0.2 to
+    3 m wide (the proposal fits only faces at least 0.2 m wide), at any offset, at angles up to
+    80° and with no noise to 5 cm of noise."""
+    from loadshare.obstacles._direction_kernels import face_slope
+
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for _ in range(5000):
+        n = int(rng.integers(3, 300))
+        span = rng.uniform(0.2, 3.0)
+        x = rng.uniform(0.0, span, n) + rng.uniform(-3.0, 3.0)
+        x[0], x[1] = x.min(), x.min() + span
+        truth = math.tan(rng.uniform(-1.4, 1.4))
+        y = rng.uniform(-3.0, 3.0) + truth * x + rng.normal(0.0, rng.choice([0.0, 0.003, 0.05]), n)
+        ref = np.polyfit(x, y, 1)[0]
+        err = abs(face_slope(x, y) - ref) / max(1.0, abs(ref))
+        worst = max(worst, err)
+        assert err <= 1e-12, (n, span, truth)
+        assert abs(math.atan(abs(face_slope(x, y))) - math.atan(abs(ref))) <= ANGLE_TOLERANCE_RAD
+    assert worst > 0.0  # the two roundings do differ: the tolerance is needed, and it holds
 
 
 def test_compiled_free_lane_shifts_equal_the_reference_with_ties() -> None:
@@ -102,8 +138,7 @@ def test_compiled_proposal_equals_the_reference_in_a_dead_end_and_after_it(seed:
         wrench = np.array([force, rng.normal(0.0, 0.5), 0.0, 0.0, 0.0, 0.0])
         a = ours.update(pose, wrench, pts, 0.01, None)
         b = ref.update(pose, wrench, pts, 0.01, None)
-        for f in dataclasses.fields(a):
-            np.testing.assert_array_equal(getattr(a, f.name), getattr(b, f.name), err_msg=f.name)
+        _assert_same_result(a, b)
         seen["blocked"] += a.blocked
         seen["engaged"] += a.engaged
         seen["released"] += (150 <= step < 330) and not a.engaged

@@ -1,7 +1,11 @@
 """Compiled (numba) loops of :mod:`loadshare.obstacles.direction`: the same arithmetic, without numpy calls.
 
 Each kernel performs, element by element and in the same order, the operations of the numpy code it
-replaced (kept in ``tests/reference/direction_proposal.py``), so the results are equal to the bit.
+replaced (kept in ``tests/reference/direction_proposal.py``), so the results are equal to the bit,
+with one exception: :func:`face_slope`, the closed-form least-squares slope in place of
+``np.polyfit`` (80–130 µs a call on the project's VM), equal to it within 1e-12 of the slope and
+1e-14 rad of the face angle, which only thresholds read. :func:`proposal_step` is a whole step of
+the proposal in one call (issue 16: a compiled call costs 4–7 µs cold, its arithmetic aside).
 """
 
 from __future__ import annotations
@@ -11,7 +15,7 @@ import math
 import numba
 import numpy as np
 
-from loadshare._blas_kernels import dot2_row
+from loadshare._blas_kernels import dot2_row, points_from_frame
 from loadshare.io_types import FloatArray
 
 
@@ -251,3 +255,115 @@ def engage_and_slide(state: FloatArray, law: FloatArray, pull: float, u_norm: fl
     state[S_TX] = state[S_TX] + dx
     state[S_TY] = state[S_TY] + dy
     return state[S_TX], state[S_TY]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def face_slope(x: FloatArray, y: FloatArray) -> float:  # pragma: no cover (compiled)
+    """The slope of the least-squares line y = slope·x + c through (x, y) (n ≥ 2, x not all
+    equal): Σ(x − x̄)(y − ȳ) / Σ(x − x̄)², the means first (two passes)."""
+    n = x.size
+    mx = 0.0
+    my = 0.0
+    for i in range(n):
+        mx += x[i]
+        my += y[i]
+    mx /= n
+    my /= n
+    sxy = 0.0
+    sxx = 0.0
+    for i in range(n):
+        dx = x[i] - mx
+        sxy += dx * (y[i] - my)
+        sxx += dx * dx
+    return sxy / sxx
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _first_min_max(values: FloatArray, n: int) -> tuple[float, float]:  # pragma: no cover
+    """``min`` and ``max`` of the first ``n`` values as Python's builtins take them from a list
+    (the first element, replaced by a strictly smaller or larger one)."""
+    lo = values[0]
+    hi = values[0]
+    for i in range(1, n):
+        if values[i] < lo:
+            lo = values[i]
+        if values[i] > hi:
+            hi = values[i]
+    return lo, hi
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def proposal_step(state: FloatArray, law: FloatArray, x: float, y: float, yaw: float, w0: float,
+                  w1: float, dt: float, geometry_on: bool, pts: FloatArray, corners: FloatArray,
+                  board_local: FloatArray, with_board: bool, bx: float, by: float, byaw: float,
+                  front_tolerance: float, block_reach: float, face_depth: float, lookahead: float,
+                  slope: float, align_tolerance: float, face_span: float, max_shift: float,
+                  gap_margin: float
+                  ) -> tuple[float, float, float, float, float, float]:  # pragma: no cover
+    """One step of :meth:`loadshare.obstacles.direction.DirectionProposal.update` after its input
+    checks, in one call: the pull and the speed along it (:func:`track_pull_and_speed`), the
+    geometry (the box of the base's ``corners`` and, ``with_board``, the board's outline at
+    (bx, by, byaw) in the pull frame; :func:`pull_frame_coordinates`, :func:`lane_geometry`,
+    :func:`free_lane_shifts_kernel`), then :func:`engage_and_slide`. The glue between them is the
+    plain-float arithmetic of the Python code it replaced, in its order, so the results are the
+    same to the bit (``tests/test_direction_kernels.py``).
+
+    A face at least ``face_span`` wide with 3 points or more gets its angle from the
+    least-squares line a(b) through its points (:func:`face_slope`, the numpy code's
+    ``np.polyfit(fb, fa, 1)`` to within 1e-12 of the slope, 1e-14 rad of the angle: its only
+    difference from that code).
+
+    Returns:
+        (fx, fy) of the tangential force in ``base_link``, distance ahead [m], face angle [rad],
+        shift left and right [m].
+    """
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    pull, u_norm = track_pull_and_speed(state, law, x, y, c * w0 - s * w1, s * w0 + c * w1, dt)
+    ahead = math.inf
+    angle = math.nan
+    t_left = 0.0
+    t_right = 0.0
+    if geometry_on and u_norm > 1e-6 and (pull >= law[P_MIN_PULL] or state[S_ENGAGED] != 0.0):
+        ux = state[S_UX] / u_norm
+        uy = state[S_UY] / u_norm
+        # the robot's box in the pull frame, snapped to the aligned robot near an axis of the pull
+        phi = math.atan2(uy, ux) - yaw
+        snap = phi - (math.pi / 2) * np.rint(phi / (math.pi / 2))  # round(): half to even
+        if abs(snap) < align_tolerance:
+            phi -= snap
+        cp = math.cos(phi)
+        sp = math.sin(phi)
+        n_outline = corners.shape[0] + (board_local.shape[0] if with_board else 0)
+        outline = np.empty((n_outline, 2))
+        outline[:corners.shape[0]] = corners
+        if with_board:
+            cb = math.cos(byaw)
+            sb = math.sin(byaw)
+            board = np.empty_like(board_local)
+            points_from_frame(board_local, bx, by, cb, sb, -sb, cb, board)
+            outline[corners.shape[0]:] = board
+        oa = np.empty(n_outline)
+        ob = np.empty(n_outline)
+        for i in range(n_outline):
+            ox = outline[i, 0]
+            oy = outline[i, 1]
+            oa[i] = ox * cp + oy * sp
+            ob[i] = -ox * sp + oy * cp
+        a_min, a_max = _first_min_max(oa, n_outline)
+        b_min, b_max = _first_min_max(ob, n_outline)
+        a, b = pull_frame_coordinates(pts, x, y, ux, uy)
+        blocking, ahead_g, fa, fb, lo, hi, room_left, room_right = lane_geometry(
+            a, b, a_min, a_max, b_min, b_max, front_tolerance, block_reach, face_depth, lookahead,
+            slope)
+        if blocking:
+            ahead = ahead_g
+            angle = 0.0
+            # min(max_shift, room) as Python's builtin takes it
+            right = room_right if room_right < max_shift else max_shift
+            left = room_left if room_left < max_shift else max_shift
+            if fb.max() - fb.min() >= face_span and fb.size >= 3:
+                angle = math.atan(abs(face_slope(fb, fa)))
+            t_left, t_right = free_lane_shifts_kernel(lo, hi, -right, left, gap_margin)
+    tx, ty = engage_and_slide(state, law, pull, u_norm, ahead, angle, t_left, t_right, dt)
+    return c * tx + s * ty, -s * tx + c * ty, ahead, angle, t_left, t_right

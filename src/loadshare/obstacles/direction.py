@@ -34,7 +34,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from loadshare._blas_kernels import points_from_frame
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray
 from loadshare.obstacles._direction_kernels import (
@@ -56,14 +55,9 @@ from loadshare.obstacles._direction_kernels import (
     S_BLOCKED,
     S_ENGAGED,
     S_SIDE,
-    S_UX,
-    S_UY,
     STATE_SIZE,
-    engage_and_slide,
     free_lane_shifts_kernel,
-    lane_geometry,
-    pull_frame_coordinates,
-    track_pull_and_speed,
+    proposal_step,
 )
 from loadshare.params import FieldParams
 
@@ -132,11 +126,13 @@ class DirectionProposal:
         self.params = params
         hx, hy = footprint_half_extents_m
         self._corners_base = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]], dtype=np.float64)
-        self._corners_list: list[list[float]] = self._corners_base.tolist()
         self.board_length_m = float(board_length_m)
         w = 0.5 * self.params.board_width_m
         self._board_local = np.array(
             [[0.0, w], [self.board_length_m, w], [self.board_length_m, -w], [0.0, -w]])
+        # the reach within which a point ahead blocks, and the release angle's slope
+        self._block_reach_m = max(params.lookahead_m, params.engage_distance_m + _ENGAGE_HYSTERESIS_M)
+        self._release_slope = math.tan(params.face_angle_off_rad)
         law = np.empty(LAW_SIZE)
         for index, value in ((P_MIN_PULL, params.min_pull_n), (P_PULL_FILTER, params.pull_filter_s),
                              (P_ENGAGE, params.engage_distance_m),
@@ -158,17 +154,6 @@ class DirectionProposal:
         # its timers, the last position and the speed along the pull: one array that the
         # compiled per-step logic updates (_direction_kernels.S_*)
         self._state = np.zeros(STATE_SIZE)
-
-    def _outline_base(self, board_pose_base: FloatArray | None) -> list[list[float]]:
-        """The base's corners, then the board's when included: (x, y) in ``base_link`` [m]."""
-        if not (self.params.include_board and board_pose_base is not None):
-            return self._corners_list
-        c, s = math.cos(board_pose_base[2]), math.sin(board_pose_base[2])
-        # board_pose + board_local @ [[c, s], [−s, c]], rounded as numpy's product (compiled)
-        board = np.empty_like(self._board_local)
-        points_from_frame(self._board_local, float(board_pose_base[0]), float(board_pose_base[1]),
-                          c, s, -s, c, board)
-        return self._corners_list + board.tolist()
 
     def update(self, pose_odom: ArrayLike, wrench_ext_base: ArrayLike, points_odom: ArrayLike, dt_s: float,
                board_pose_base: ArrayLike | None = None) -> DirectionResult:
@@ -194,61 +179,31 @@ class DirectionProposal:
         if not math.isfinite(x + y + yaw + float(wrench.sum())) and not (
                 np.all(np.isfinite(pose)) and np.all(np.isfinite(wrench))):
             raise InputError("pose_odom (3,) and wrench_ext_base (6,): must be finite")
-        bp = None if board_pose_base is None else np.asarray(board_pose_base, dtype=np.float64)
         p = self.params
+        with_board = p.include_board and board_pose_base is not None
+        bx = by = byaw = 0.0
+        if with_board:
+            bx, by, byaw = (float(v) for v in np.asarray(board_pose_base, dtype=np.float64)[:3])
         dt = min(max(float(dt_s), 0.0), 0.1) if math.isfinite(dt_s) else 0.0
-        c, s = math.cos(yaw), math.sin(yaw)
+        pts = np.ascontiguousarray(np.asarray(points_odom, dtype=np.float64).reshape(-1, 2))
         state = self._state
-        # compiled: the pull direction and the speed along it (the module docstring's step 1)
-        pull, u_norm = track_pull_and_speed(state, self._law, x, y, c * w0 - s * w1,
-                                            s * w0 + c * w1, dt)
-        ahead, angle, t_left, t_right = math.inf, math.nan, 0.0, 0.0
-        if p.direction_enabled and u_norm > 1e-6 and (pull >= p.min_pull_n or state[S_ENGAGED] != 0.0):
-            ahead, angle, t_left, t_right = self._geometry(
-                pose, float(state[S_UX]) / u_norm, float(state[S_UY]) / u_norm, points_odom, bp)
-        # compiled: engagement, side and the ramped tangential force (steps 2-4)
-        tx, ty = engage_and_slide(state, self._law, pull, u_norm, ahead, angle, t_left, t_right, dt)
+        # One compiled call (_direction_kernels.proposal_step): the pull direction and the speed
+        # along it (the module docstring's step 1), the geometry ahead (the box of the base and
+        # the board in the pull frame; points ahead within the box's lane block; the face is the
+        # blocking points up to _FACE_DEPTH_M behind the nearest; the lane intervals those of the
+        # points ahead within lookahead_m; points beside the box limit the slide, except those an
+        # oblique face, up to the release angle, explains), then engagement, side and the ramped
+        # tangential force (steps 2-4). Within _ALIGN_TOLERANCE_RAD of an axis of the pull the box
+        # of the aligned robot is used: the robot straightens as it follows, and a few degrees of
+        # yaw must not make a passage look closed (the field handles the fine alignment).
+        fx, fy, ahead, angle, t_left, t_right = proposal_step(
+            state, self._law, x, y, yaw, w0, w1, dt, p.direction_enabled, pts, self._corners_base,
+            self._board_local, with_board, bx, by, byaw, _FRONT_TOLERANCE_M, self._block_reach_m,
+            _FACE_DEPTH_M, p.lookahead_m, self._release_slope, _ALIGN_TOLERANCE_RAD,
+            _FACE_SPAN_M, p.max_shift_m, p.gap_margin_m)
         engaged = bool(state[S_ENGAGED])
-        return DirectionResult(wrench_tangential=np.array([c * tx + s * ty, -s * tx + c * ty, 0.0]),
+        return DirectionResult(wrench_tangential=np.array([fx, fy, 0.0]),
                                side=int(state[S_SIDE]) if engaged else 0,
                                blocked=bool(state[S_BLOCKED]), engaged=engaged,
                                face_angle_rad=angle, obstacle_ahead_m=ahead,
                                shift_left_m=t_left, shift_right_m=t_right)
-
-    def _geometry(self, pose: FloatArray, ux: float, uy: float, points_odom: ArrayLike,
-                  board_pose_base: FloatArray | None) -> tuple[float, float, float, float]:
-        """Distance ahead, face angle, and the free shifts to the left and right (pull (ux, uy))."""
-        p = self.params
-        # The robot's box in the pull frame. Within _ALIGN_TOLERANCE_RAD of an axis of the pull the
-        # box of the aligned robot is used: the robot straightens as it follows, and a few degrees
-        # of yaw must not make a passage look closed (the field handles the fine alignment).
-        phi = math.atan2(uy, ux) - float(pose[2])
-        snap = phi - (math.pi / 2) * round(phi / (math.pi / 2))
-        if abs(snap) < _ALIGN_TOLERANCE_RAD:
-            phi -= snap
-        cp, sp = math.cos(phi), math.sin(phi)
-        outline = self._outline_base(board_pose_base)
-        oa = [ox * cp + oy * sp for ox, oy in outline]
-        ob = [-ox * sp + oy * cp for ox, oy in outline]
-        a_min, a_max, b_min, b_max = min(oa), max(oa), min(ob), max(ob)
-        pts = np.ascontiguousarray(np.asarray(points_odom, dtype=np.float64).reshape(-1, 2))
-        # the finite points along the pull and to its left: (pts − p) @ u and @ (−uy, ux)
-        a, b = pull_frame_coordinates(pts, float(pose[0]), float(pose[1]), ux, uy)
-        # A compiled loop over the points: those ahead within the box's lane block; the face is the
-        # blocking points up to _FACE_DEPTH_M behind the nearest; the lane intervals are those of the
-        # points ahead within lookahead_m. Points beside the box limit the slide, except those an
-        # oblique face (up to the release angle) explains: the field keeps the robot off such a face
-        # while it slides along it.
-        blocking, ahead, fa, fb, lo, hi, room_left, room_right = lane_geometry(
-            a, b, a_min, a_max, b_min, b_max, _FRONT_TOLERANCE_M,
-            max(p.lookahead_m, p.engage_distance_m + _ENGAGE_HYSTERESIS_M), _FACE_DEPTH_M,
-            p.lookahead_m, math.tan(p.face_angle_off_rad))
-        if not blocking:
-            return math.inf, math.nan, 0.0, 0.0
-        angle = 0.0
-        if fb.max() - fb.min() >= _FACE_SPAN_M and fb.size >= 3:
-            slope = np.polyfit(fb, fa, 1)[0]
-            angle = float(math.atan(abs(slope)))
-        t_left, t_right = free_lane_shifts(lo, hi, -min(p.max_shift_m, room_right),
-                                           min(p.max_shift_m, room_left), p.gap_margin_m)
-        return ahead, angle, t_left, t_right
