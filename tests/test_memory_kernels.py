@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -70,6 +71,44 @@ def test_compiled_memory_equals_the_numpy_reference_over_a_drive(seed: int) -> N
                         == ref.unknown_fraction(pose, twist[:2], t, never))
         pose = pose + np.array([rng.uniform(0.0, 0.2), rng.uniform(-0.1, 0.1), rng.uniform(-0.2, 0.2)])
 
+
+
+@pytest.mark.parametrize("speeds", [(None, None), (0.3, 0.5), (1.2, 0.2), (0.2, 1.5)])
+def test_the_compiled_speed_cap_equals_the_reference_everywhere(
+    speeds: tuple[float | None, float | None],
+) -> None:
+    """``speed_cap_mps`` is one compiled call (issue 16): the reference's caps, to the bit, for
+    twists of every size (below, at and above the 1e-4 m/s threshold; zero; non-finite; a long
+    twist), poses all around the memory, times before and after ``free_memory_s``, caps below and
+    above the top speed (a never-seen cap above the unknown one cannot bind) and a zero
+    lookahead."""
+    unknown, never = speeds
+    params = FieldParams()
+    if unknown is not None:
+        params = dataclasses.replace(params, unknown_speed_mps=unknown, never_seen_speed_mps=never)
+    rng = np.random.default_rng(17)
+    checked = 0
+    for lookahead in (params.unknown_lookahead_m, 0.0):
+        p = dataclasses.replace(params, unknown_lookahead_m=lookahead)
+        ours, ref = ObstacleMemory(p), ReferenceMemory(p)
+        laser = np.array([0.393, 0.0, 0.0])
+        for k in range(4):
+            scan = _scan(rng, 0.025 * k)
+            ours.insert_scan(scan, np.zeros(3), laser, None)
+            ref.insert_scan(scan, np.zeros(3), laser, None)
+        for _ in range(400):
+            pose = np.array([*rng.uniform(-3.0, 3.0, 2), rng.uniform(-math.pi, math.pi)])
+            size = rng.choice([0.0, 1e-4, 0.99e-4, 1.01e-4, 0.05, 0.5, 30.0])
+            angle = rng.uniform(-math.pi, math.pi)
+            twist = np.array([size * math.cos(angle), size * math.sin(angle), rng.normal()])
+            if rng.uniform() < 0.05:
+                twist[int(rng.integers(0, 2))] = rng.choice([np.nan, np.inf])
+            t = float(rng.uniform(0.0, 2.0 * p.free_memory_s))
+            top = float(rng.choice([1.1, 0.4, 2.0]))
+            cap = ours.speed_cap_mps(pose, twist, t, top)
+            assert cap == ref.speed_cap_mps(pose, twist, t, top), (pose, twist, t, top)
+            checked += cap < top
+    assert checked > 50  # caps that bound were compared, not only the top speed
 
 
 def test_the_turning_sweep_equals_its_numpy_form() -> None:

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from loadshare._blas_kernels import points_from_frame
+from loadshare._exact_math_kernels import hypot as exact_hypot
 from loadshare.io_types import FloatArray
 
 
@@ -360,3 +361,59 @@ def remembered_points(occ: NDArray[np.bool_], evidence: FloatArray, count: NDArr
         conf[q] = k
         q += 1
     return pts[:q].copy(), conf[:q].copy()
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def cap_can_bind(top: float, floor: float, speed: float, never_seen: bool,
+                 unknown_speed: float) -> bool:  # pragma: no cover (compiled)
+    """Whether the unknown-space cap with floor ``floor`` (its ``speed`` over the lever) can bind
+    below ``top`` (never-seen space is unknown space too: its cap binds only below the other's)."""
+    return not (floor >= top or (never_seen and speed >= unknown_speed))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def capped(cap: float, top: float, floor: float, share: float) -> float:  # pragma: no cover
+    """``min(cap, floor + (top − floor)·max(0, 1 − 2·share))`` as Python's builtins take them:
+    from ``top`` at no unknown share down to ``floor`` at one half."""
+    room = 1.0 - 2.0 * share
+    value = floor + (top - floor) * (room if room > 0.0 else 0.0)
+    return value if value < cap else cap
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def planar_speed_cap(vx: float, vy: float, top: float, unknown_speed: float, never_speed: float,
+                     depth: float, sweep_step: float, sweep_local: FloatArray, hx: float, hy: float,
+                     px: float, py: float, yaw: float, known_res: float,
+                     known_origin: NDArray[np.int64], t_seen: FloatArray, occ_res: float,
+                     occ_origin: NDArray[np.int64], occ: NDArray[np.bool_], t_s: float,
+                     free_memory_s: float) -> float:  # pragma: no cover (compiled)
+    """:meth:`loadshare.obstacles.memory.ObstacleMemory.speed_cap_mps` for a twist (vx, vy) in one
+    call: the caps of the unknown and the never-seen share of the space swept along (vx, vy)
+    (:func:`swept_counts`, computed once and only when a cap can bind), the plain-float glue of the
+    Python code it replaced in its order (its ``math.hypot`` is CPython's: ``_exact_math_kernels``)."""
+    if not (math.isfinite(vx) and math.isfinite(vy)) or exact_hypot(vx, vy) < 1e-4:
+        return top
+    cap = top
+    have = False
+    unknown_share = 0.0
+    never_share = 0.0
+    for k in range(2):
+        never_seen = k == 1
+        speed = never_speed if never_seen else unknown_speed
+        floor = speed / 1.0
+        if not cap_can_bind(top, floor, speed, never_seen, unknown_speed):
+            continue
+        if not have:
+            have = True
+            norm = np.hypot(vx, vy)
+            if norm > 1e-9 and math.isfinite(norm) and depth > 0.0:
+                n_steps = max(1, math.ceil(depth / sweep_step))
+                n, known, never = swept_counts(
+                    sweep_local, n_steps, depth, vx / norm, vy / norm, hx, hy, px, py,
+                    math.cos(yaw), math.sin(yaw), known_res, known_origin, t_seen, occ_res,
+                    occ_origin, occ, t_s, free_memory_s)
+                if n != 0:
+                    unknown_share = 1.0 - known / n
+                    never_share = never / n
+        cap = capped(cap, top, floor, never_share if never_seen else unknown_share)
+    return cap

@@ -32,10 +32,13 @@ from loadshare._blas_kernels import points_from_frame
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray, ScanInput
 from loadshare.obstacles._memory_kernels import (
+    cap_can_bind,
+    capped,
     clear_seen_through,
     forget_decayed,
     mark_hits,
     mark_seen,
+    planar_speed_cap,
     remembered_points,
     scan_visibility_and_hits,
     smooth_ranges_kernel,
@@ -348,29 +351,30 @@ class ObstacleMemory:
         if tw.size < 2:
             return float(max_speed_mps)
         vx, vy = tw[:2].tolist()
-        if not (math.isfinite(vx) and math.isfinite(vy)) or math.hypot(vx, vy) < 1e-4:
-            return float(max_speed_mps)
-        fractions: list[tuple[float, float]] = []  # (unknown, never seen), computed once if needed
-
-        def fraction(never_seen: bool) -> float:
-            if not fractions:
-                fractions.append(self._swept_fractions(pose_odom, tw[:2], t_s))
-            return fractions[0][1] if never_seen else fractions[0][0]
-
-        return self._cap_law(float(max_speed_mps), 1.0, fraction)
+        pose = np.asarray(pose_odom, dtype=np.float64)
+        hx, hy = self.half_extents_m
+        p = self.params
+        # one compiled call: the law of _cap_law on the shares of _swept_fractions (one sweep,
+        # only when a cap can bind), with the same arithmetic
+        return planar_speed_cap(
+            vx, vy, float(max_speed_mps), p.unknown_speed_mps, p.never_seen_speed_mps,
+            float(p.unknown_lookahead_m), _SWEEP_STEP_M, self._sweep_local, float(hx), float(hy),
+            float(pose[0]), float(pose[1]), float(pose[2]), self._known_win.res,
+            self._known_win.origin, self._t_seen, self._occ_win.res, self._occ_win.origin,
+            self._occ, float(t_s), float(p.free_memory_s))
 
     def _cap_law(self, top: float, lever_m: float, fraction: Callable[[bool], float]) -> float:
-        """The unknown-space law of both caps: from ``top`` down to each cap's floor
+        """The unknown-space law of the caps: from ``top`` down to each cap's floor
         ``speed / lever_m`` as its share ``fraction(never_seen)`` of the swept space grows to one
-        half; the lower of the two (a share is only asked for when its cap can bind)."""
+        half; the lower of the two (a share is only asked for when its cap can bind). The yaw-rate
+        cap calls it; the planar cap runs the same compiled steps (``cap_can_bind``, ``capped``)
+        inside ``planar_speed_cap``."""
         cap = top
-        for never_seen, v in ((False, self.params.unknown_speed_mps),
-                              (True, self.params.never_seen_speed_mps)):
+        unknown_speed = self.params.unknown_speed_mps
+        for never_seen, v in ((False, unknown_speed), (True, self.params.never_seen_speed_mps)):
             floor = v / lever_m
-            if floor >= top or (never_seen and v >= self.params.unknown_speed_mps):
-                continue  # this cap cannot bind (never seen space is unknown space too)
-            f = fraction(never_seen)
-            cap = min(cap, floor + (top - floor) * max(0.0, 1.0 - 2.0 * f))
+            if cap_can_bind(top, floor, v, never_seen, unknown_speed):
+                cap = capped(cap, top, floor, fraction(never_seen))
         return cap
 
     def unknown_fraction_turning(self, pose_odom: ArrayLike, yaw_rate_radps: float, t_s: float,
