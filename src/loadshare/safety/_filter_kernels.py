@@ -12,7 +12,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from loadshare._blas_kernels import dot2_row, row_dot3
+from loadshare._blas_kernels import dot2_row, points_in_frame, row_dot3
 from loadshare._exact_math_kernels import hypot
 from loadshare.footprint import rectangle_sd_local
 from loadshare.io_types import FloatArray
@@ -260,6 +260,31 @@ def gather_rows(pts: FloatArray, local_all: FloatArray, bodies: FloatArray, rest
     index[nb + 1:nb + 1 + m] = k
     index[nb + 1 + m:] = point_of_row
     return clearance, seen, index, state, A, b
+
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def gather_rows_in_frames(pts: FloatArray, frames: FloatArray, bodies: FloatArray,
+                          restrict_m: float, influence_m: float, d_stop_m: float,
+                          decimate_above: int, cell_m: float, u_ref: FloatArray, has_prev: bool,
+                          prev: FloatArray, decel: float, yaw_decel: float, delay_s: float,
+                          dt_s: float, bonus: FloatArray, yaw_share: float, speed_limit: float,
+                          yaw_limit: float
+                          ) -> tuple[float, FloatArray, NDArray[np.intp], FloatArray, FloatArray,
+                                     FloatArray]:  # pragma: no cover (compiled)
+    """:func:`gather_rows` with the points put in each moved body's frame first, in one call.
+
+    ``frames`` holds one row per body moved or turned on the base: (body, cx, cy, r00, r01,
+    r10, r11), and that body's points are ``(pts − c) @ R`` as numpy rounds them
+    (:func:`~loadshare._blas_kernels.points_in_frame`), as ``SafetyFilter._seen`` computed them
+    body by body before."""
+    local_all = np.empty((bodies.shape[0], pts.shape[0], 2))
+    for f in range(frames.shape[0]):
+        points_in_frame(pts, frames[f, 1], frames[f, 2], frames[f, 3], frames[f, 4], frames[f, 5],
+                        frames[f, 6], local_all[int(frames[f, 0])])
+    return gather_rows(pts, local_all, bodies, restrict_m, influence_m, d_stop_m, decimate_above,
+                       cell_m, u_ref, has_prev, prev, decel, yaw_decel, delay_s, dt_s, bonus,
+                       yaw_share, speed_limit, yaw_limit)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

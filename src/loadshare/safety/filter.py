@@ -40,13 +40,13 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from loadshare._blas_kernels import max_row_excess, points_in_frame
+from loadshare._blas_kernels import max_row_excess
 from loadshare.arrays import all_finite
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray, StatusCode
 from loadshare.params import LimitsParams, SafetyParams
 from loadshare.safety._filter_kernels import (
-    gather_rows,
+    gather_rows_in_frames,
     hard_rows,
     influence_distance,
     positive_indices,
@@ -227,7 +227,7 @@ class SafetyFilter:
                 frames.append((i, cx, cy, c, -s, s, c))
         self._radii = radii
         self._radius = max(radii)
-        self._frames = frames
+        self._frames = np.array(frames, dtype=np.float64).reshape(-1, 7)
         self._bodies_table = table
 
     def influence_distance_m(self, dt_s: float, speed_mps: float | None = None,
@@ -338,13 +338,11 @@ class SafetyFilter:
         ``set_extra_bodies`` for the board), of those the ones closer than ``restrict_m`` to each
         body, decimated (see :class:`_Seen`), and the rows of those closer than ``influence_m`` at
         ``u_ref`` (None: no point is that close, or no ``u_ref``)."""
-        local_all = np.empty((len(self.bodies), pts.shape[0], 2))
-        for i, cx, cy, r00, r01, r10, r11 in self._frames:  # (pts − c) @ R, numpy's rounding
-            points_in_frame(pts, cx, cy, r00, r01, r10, r11, local_all[i])
         lim = self.limits
         has_prev = prev is not None
-        clearance, seen_points, index, state, A, b = gather_rows(
-            pts, local_all, self._bodies_table, float(restrict_m), float(influence_m),
+        # one compiled call: each moved body's points (pts − c) @ R in numpy's rounding, then rows
+        clearance, seen_points, index, state, A, b = gather_rows_in_frames(
+            pts, self._frames, self._bodies_table, float(restrict_m), float(influence_m),
             self.params.d_stop_m, _DECIMATE_ABOVE, _DECIMATION_CELL_M,
             _ZERO3 if u_ref is None else u_ref, has_prev, _ZERO3 if prev is None else prev, self._a,
             self._alpha, max(self.params.delay_s, dt_s), float(dt_s), FACE_BONUS,
