@@ -111,6 +111,23 @@ def test_the_compiled_speed_cap_equals_the_reference_everywhere(
     assert checked > 50  # caps that bound were compared, not only the top speed
 
 
+def test_the_cap_law_compiled_and_as_python_is_one_law() -> None:
+    """The yaw-rate cap runs the cap law's steps as Python (``py_func``), the planar cap compiled:
+    the same results to the bit, on random speeds, floors and shares (0 to 1, and beyond one
+    half, where the cap is its floor)."""
+    from loadshare.obstacles._memory_kernels import cap_can_bind, capped
+
+    rng = np.random.default_rng(23)
+    for _ in range(5000):
+        top, floor, cap = (float(v) for v in rng.uniform(0.0, 2.0, 3))
+        share = float(rng.choice([rng.uniform(0.0, 1.0), 0.0, 0.5, 1.0]))
+        speed, unknown = (float(v) for v in rng.uniform(0.0, 2.0, 2))
+        never = bool(rng.uniform() < 0.5)
+        assert capped(cap, top, floor, share) == capped.py_func(cap, top, floor, share)
+        assert (cap_can_bind(top, floor, speed, never, unknown)
+                == cap_can_bind.py_func(top, floor, speed, never, unknown))
+
+
 def test_the_turning_sweep_equals_its_numpy_form() -> None:
     # unknown_fraction_turning puts the turned outline in odom with a compiled transform (issue 16):
     # the same shares as the numpy product it replaced, on a memory that has seen a few scans

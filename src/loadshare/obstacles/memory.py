@@ -367,14 +367,16 @@ class ObstacleMemory:
         """The unknown-space law of the caps: from ``top`` down to each cap's floor
         ``speed / lever_m`` as its share ``fraction(never_seen)`` of the swept space grows to one
         half; the lower of the two (a share is only asked for when its cap can bind). The yaw-rate
-        cap calls it; the planar cap runs the same compiled steps (``cap_can_bind``, ``capped``)
-        inside ``planar_speed_cap``."""
+        cap calls it; the planar cap runs the same steps (``cap_can_bind``, ``capped``) compiled,
+        inside ``planar_speed_cap``. Here they run as plain Python (their ``py_func``, the same
+        source): the yaw-rate cap is computed only while turning fast, and a kernel first needed
+        then would be compiled inside a control cycle of a fresh install."""
         cap = top
         unknown_speed = self.params.unknown_speed_mps
         for never_seen, v in ((False, unknown_speed), (True, self.params.never_seen_speed_mps)):
             floor = v / lever_m
-            if cap_can_bind(top, floor, v, never_seen, unknown_speed):
-                cap = capped(cap, top, floor, fraction(never_seen))
+            if cap_can_bind.py_func(top, floor, v, never_seen, unknown_speed):
+                cap = capped.py_func(cap, top, floor, fraction(never_seen))
         return cap
 
     def unknown_fraction_turning(self, pose_odom: ArrayLike, yaw_rate_radps: float, t_s: float,
