@@ -279,20 +279,6 @@ def face_slope(x: FloatArray, y: FloatArray) -> float:  # pragma: no cover (comp
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _first_min_max(values: FloatArray, n: int) -> tuple[float, float]:  # pragma: no cover
-    """``min`` and ``max`` of the first ``n`` values as Python's builtins take them from a list
-    (the first element, replaced by a strictly smaller or larger one)."""
-    lo = values[0]
-    hi = values[0]
-    for i in range(1, n):
-        if values[i] < lo:
-            lo = values[i]
-        if values[i] > hi:
-            hi = values[i]
-    return lo, hi
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
 def proposal_step(state: FloatArray, law: FloatArray, x: float, y: float, yaw: float, w0: float,
                   w1: float, dt: float, geometry_on: bool, pts: FloatArray, corners: FloatArray,
                   board_local: FloatArray, with_board: bool, bx: float, by: float, byaw: float,
@@ -334,24 +320,33 @@ def proposal_step(state: FloatArray, law: FloatArray, x: float, y: float, yaw: f
             phi -= snap
         cp = math.cos(phi)
         sp = math.sin(phi)
-        n_outline = corners.shape[0] + (board_local.shape[0] if with_board else 0)
-        outline = np.empty((n_outline, 2))
-        outline[:corners.shape[0]] = corners
+        board = board_local  # the board's outline in base_link, read only with_board
         if with_board:
             cb = math.cos(byaw)
             sb = math.sin(byaw)
             board = np.empty_like(board_local)
             points_from_frame(board_local, bx, by, cb, sb, -sb, cb, board)
-            outline[corners.shape[0]:] = board
-        oa = np.empty(n_outline)
-        ob = np.empty(n_outline)
-        for i in range(n_outline):
-            ox = outline[i, 0]
-            oy = outline[i, 1]
-            oa[i] = ox * cp + oy * sp
-            ob[i] = -ox * sp + oy * cp
-        a_min, a_max = _first_min_max(oa, n_outline)
-        b_min, b_max = _first_min_max(ob, n_outline)
+        n_corners = corners.shape[0]
+        a_min = a_max = b_min = b_max = 0.0
+        for i in range(n_corners + (board.shape[0] if with_board else 0)):
+            ox, oy = ((corners[i, 0], corners[i, 1]) if i < n_corners
+                      else (board[i - n_corners, 0], board[i - n_corners, 1]))
+            oa = ox * cp + oy * sp
+            ob = -ox * sp + oy * cp
+            if i == 0:
+                a_min = a_max = oa
+                b_min = b_max = ob
+                continue
+            # min and max as Python's builtins take them from a list: the first, replaced by a
+            # strictly smaller or larger one
+            if oa < a_min:
+                a_min = oa
+            if oa > a_max:
+                a_max = oa
+            if ob < b_min:
+                b_min = ob
+            if ob > b_max:
+                b_max = ob
         a, b = pull_frame_coordinates(pts, x, y, ux, uy)
         blocking, ahead_g, fa, fb, lo, hi, room_left, room_right = lane_geometry(
             a, b, a_min, a_max, b_min, b_max, front_tolerance, block_reach, face_depth, lookahead,
