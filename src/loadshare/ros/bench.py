@@ -30,8 +30,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from loadshare.ros.bench_core import bench_node_yaml
 from loadshare.ros.config import default_config_path
 from loadshare.ros.master import RosError, RosMaster, start_process, stop_process
 
@@ -112,12 +111,7 @@ def _measure(
 ) -> dict[str, Any]:
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg = run_dir / "node.yaml"
-    data = yaml.safe_load(default_config_path().read_text())  # the shipped node configuration
-    data["rate_hz"] = rate_hz
-    data["ros"].update(trigger=trigger, costmap_rate_hz=1.0)
-    if scan_ingest is not None:
-        data.setdefault("obstacle", {})["scan_ingest"] = scan_ingest
-    cfg.write_text(yaml.safe_dump(data))
+    cfg.write_text(bench_node_yaml(default_config_path(), trigger, rate_hz, scan_ingest))
     node_name = f"ls_bench_{run_dir.name}"
     node = start_process(
         [

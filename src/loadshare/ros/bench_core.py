@@ -15,9 +15,11 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from loadshare.io_types import JointStateInput, OdometryInput, ScanInput, WrenchInput
 from loadshare.kinematics import RobotModel
@@ -33,6 +35,19 @@ def percentiles_ms(values_s: list[float]) -> tuple[float | None, float | None]:
         return None, None
     a = 1e3 * np.asarray(values_s)
     return float(np.percentile(a, 50)), float(np.percentile(a, 99))
+
+
+def bench_node_yaml(shipped: Path, trigger: str, rate_hz: float,
+                    scan_ingest: str | None = None) -> str:
+    """The YAML of a benchmark's node: the shipped configuration ``shipped`` (the node as a user
+    launches it) with the run's loop ``trigger`` and ``rate_hz``, the costmap at 1 Hz and, when
+    given, ``obstacle.scan_ingest``."""
+    data = yaml.safe_load(shipped.read_text())
+    data["rate_hz"] = rate_hz
+    data["ros"].update(trigger=trigger, costmap_rate_hz=1.0)
+    if scan_ingest is not None:
+        data.setdefault("obstacle", {})["scan_ingest"] = scan_ingest
+    return str(yaml.safe_dump(data))
 
 
 _NODE_FIGURES = (

@@ -22,8 +22,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from loadshare.ros.bench_core import bench_node_yaml
 from loadshare.ros.master import start_process, stop_process
 from loadshare.ros2.env import Ros2Error, default_config_path, ros2_env, ros2_python
 
@@ -84,11 +83,8 @@ def _measure(trigger: str, rate_hz: float, duration_s: float, timeout_s: float) 
     python = ros2_python()
     with tempfile.TemporaryDirectory(prefix="loadshare-ros2-bench-") as tmp:
         run_dir = Path(tmp)
-        data = yaml.safe_load(default_config_path().read_text())
-        data["rate_hz"] = rate_hz
-        data["ros"].update(trigger=trigger, costmap_rate_hz=1.0)
         cfg = run_dir / "node.yaml"
-        cfg.write_text(yaml.safe_dump(data))
+        cfg.write_text(bench_node_yaml(default_config_path(), trigger, rate_hz))
         env = ros2_env(run_dir / "log")
         node = start_process(
             [str(python), "-m", "loadshare.ros2.controller_node", "--config", str(cfg)],
