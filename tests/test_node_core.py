@@ -133,7 +133,7 @@ def test_the_status_comes_at_its_rate_and_in_every_cycle_it_changes(config: Node
     finally:
         core.controller.close()
     changed = [k for k in range(1, 60) if codes[k] != codes[k - 1]]
-    assert 12 in changed and changed  # disabled at 12, and back
+    assert 12 in changed  # disabled at 12
     # every change and every /diagnostics cycle is published; between them every 5th cycle
     assert set(changed) <= set(published) and 0 in published
     assert {k for k in range(60) if diagnostics[k]} <= set(published)

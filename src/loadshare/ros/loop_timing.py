@@ -53,10 +53,7 @@ class LoopTiming:
         self._last_start_s = start_wall_s
         slot = self.cycles % self._window
         self._steps_s[slot] = step_duration_s
-        if step_cpu_s is not None:
-            self._step_cpu_s[slot] = step_cpu_s
-        else:
-            self._step_cpu_s[slot] = np.nan
+        self._step_cpu_s[slot] = np.nan if step_cpu_s is None else step_cpu_s
         self.cycles += 1
         if step_duration_s > self.nominal_period_s:
             self.overruns += 1
