@@ -32,6 +32,9 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e ".[dev,cluster]"  # cluster: ray, for --ray and its test
+# Fill numba's cache now (85 s on a fresh install, about 1 s after): otherwise the first node
+# launched, or the first run, compiles before it can answer (src/loadshare/kernel_cache.py).
+.venv/bin/loadshare compile-kernels >&2
 echo "setup: ok (.venv/bin/loadshare)" >&2
 # ROS 2 Jazzy in its own venv (its message wheels shadow the ROS 1 packages above): issue 18.
 bash scripts/setup_ros2.sh

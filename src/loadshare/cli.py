@@ -452,6 +452,17 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_compile_kernels(args: argparse.Namespace) -> int:
+    from loadshare.kernel_cache import compile_kernels
+
+    seconds = compile_kernels()
+    human = "loadshare compile-kernels: the kernels' cache is full (wall time [s]):\n" + "\n".join(
+        f"  {k:24s} {v:8.1f}" for k, v in seconds.items()
+    )
+    _emit(seconds, args.json, human)
+    return 0
+
+
 def _add_campaign_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", type=int, default=None,
                    help="worker processes on this machine (default: the number of cores; 1: serially)")
@@ -631,6 +642,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--only", default="",
                    help="comma-separated benchmark names, of: " + ", ".join(BENCHMARK_NAMES))
     p.set_defaults(func=_cmd_bench)
+    p = sub.add_parser(
+        "compile-kernels",
+        help="compile the numba kernels into their on-disk cache (once after install; setup does it)",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=_cmd_compile_kernels)
     for p in sub.choices.values():
         _add_common_options(p)
     return parser

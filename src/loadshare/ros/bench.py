@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from loadshare.ros.bench_core import bench_node_yaml
+from loadshare.ros.bench_core import bench_node_yaml, log_tail
 from loadshare.ros.config import default_config_path
 from loadshare.ros.master import RosError, RosMaster, start_process, stop_process
 
@@ -148,7 +148,10 @@ def _measure(
     finally:
         stop_process(node)
     if driver.returncode != 0:
-        raise RosError(f"ROS benchmark driver failed: {driver.stderr.strip().splitlines()[-1:]}")
+        raise RosError(
+            f"ROS benchmark driver failed: {driver.stderr.strip().splitlines()[-1:]};"
+            f" the node's log: {log_tail(run_dir / 'node.log')}"
+        )
     result: dict[str, Any] = json.loads(driver.stdout.strip().splitlines()[-1])
     return result
 

@@ -56,6 +56,16 @@ _NODE_FIGURES = (
 )
 
 
+def log_tail(path: Path, lines: int = 4) -> str:
+    """The last ``lines`` lines of a node's log, joined by `` | ``, for a benchmark's error message
+    (why the node did not connect: it exited, or it was still compiling its kernels)."""
+    try:
+        text = path.read_text(errors="replace")
+    except OSError:
+        return "(no node log)"
+    return " | ".join(text.strip().splitlines()[-lines:]) or "(empty node log)"
+
+
 def node_statistics(status: dict[str, str], first: dict[str, str]) -> dict[str, Any]:
     """The node's loop figures from its last status while measuring (``status``) and its first
     (``first``): the loop statistics of its last cycles as floats, and ``overruns`` and

@@ -46,6 +46,7 @@ from loadshare.io_types import (
     ScanInput,
     Status,
 )
+from loadshare.kernel_cache import warm_up
 from loadshare.ros import intake
 from loadshare.ros.config import NodeConfig, sends_velocity
 from loadshare.ros.control_msgs import follow_joint_trajectory_classes
@@ -58,7 +59,6 @@ from loadshare.ros.node_core import (
     CycleReport,
     node_controller,
     node_setup,
-    warm_up,
 )
 from loadshare.ros.param_server import AdmittanceReload, with_server_params
 from loadshare.ros.status import status_to_msg

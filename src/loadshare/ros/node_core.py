@@ -486,27 +486,3 @@ def node_controller(config: NodeConfig) -> Controller:
     (``costmap_rate_hz > 0``; the field model does not read that map, so with the rate at 0
     its per-scan update is saved)."""
     return Controller(config.controller, display_costmap=config.ros.costmap_rate_hz > 0)
-
-
-def warm_up(params: ControllerParams, cycles: int = 5) -> None:
-    """Compile the controller's kernels before a node answers its first cycle.
-
-    Steps a throwaway controller on a synthetic scene (numba compiles on first use, or loads its
-    cache, which can take seconds; a node doing that inside its first cycle misses its deadline).
-    The node's own controller is not touched.
-    """
-    from loadshare.synthetic import Box2D, SyntheticBench
-
-    controller = Controller(params)
-    try:
-        bench = SyntheticBench(
-            model=controller.robot_model,
-            boxes=[Box2D((1.3, 0.5), (0.356, 0.356))],
-            payload=params.wrench,
-        )
-        bench.q_arm = controller.robot_model.nominal_arm_configuration()
-        for _ in range(cycles):
-            cmd = controller.step(bench.inputs(), params.dt_s)
-            bench.apply(cmd.twist_base, cmd.joint_velocities_radps, params.dt_s)
-    finally:
-        controller.close()

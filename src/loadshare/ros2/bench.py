@@ -22,7 +22,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from loadshare.ros.bench_core import bench_node_yaml
+from loadshare.ros.bench_core import bench_node_yaml, log_tail
 from loadshare.ros.master import start_process, stop_process
 from loadshare.ros2.env import Ros2Error, default_config_path, ros2_env, ros2_python
 
@@ -104,7 +104,10 @@ def _measure(trigger: str, rate_hz: float, duration_s: float, timeout_s: float) 
         finally:
             stop_process(node)
         if driver.returncode != 0:
-            raise Ros2Error(f"ROS 2 benchmark driver failed: {driver.stderr.strip()[-500:]}")
+            raise Ros2Error(
+                f"ROS 2 benchmark driver failed: {driver.stderr.strip()[-500:]};"
+                f" the node's log: {log_tail(run_dir / 'node.log')}"
+            )
     result: dict[str, Any] = json.loads(driver.stdout.strip().splitlines()[-1])
     return result
 

@@ -59,6 +59,7 @@ from trajectory_msgs.msg import JointTrajectory
 from loadshare.controller import Controller
 from loadshare.errors import LoadshareError, ParameterError
 from loadshare.io_types import ScanInput, Status, StatusCode
+from loadshare.kernel_cache import warm_up
 from loadshare.ros.config import NodeConfig, sends_velocity
 from loadshare.ros.input_slots import InputSlot
 from loadshare.ros.node_core import (
@@ -67,7 +68,6 @@ from loadshare.ros.node_core import (
     CycleReport,
     node_controller,
     node_setup,
-    warm_up,
 )
 from loadshare.ros.status_core import STATUS_NAME, diagnostic_level, status_pairs
 from loadshare.ros.status_core import status_values as status_values  # re-exported (clients)
