@@ -26,7 +26,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from loadshare._blas_kernels import planar_pose_of_product, points_in_frame
+from loadshare._blas_kernels import points_in_frame
+from loadshare._controller_kernels import cover_board_and_arm
 from loadshare.admittance import TwoMassAdmittance, equilibrium_pose_base, x_error_from_poses
 from loadshare.costmap import Costmap
 from loadshare.errors import InputError, ParameterError
@@ -44,18 +45,19 @@ from loadshare.io_types import (
 )
 from loadshare.kinematics import RobotModel
 from loadshare.obstacles.field_model import planar_pose_of
-from loadshare.obstacles.human_mask import human_keep_mask_checked
 from loadshare.obstacles.model import ModelContext, ObstacleModel, ScanObservation, no_points
 from loadshare.obstacles.registry import make_obstacle_model
 from loadshare.params import ControllerParams
 from loadshare.rotations import matrix_from_rotvec, rotvec_from_matrix
-from loadshare.safety.filter import BodyRectangle, SafetyFilter
+from loadshare.safety.filter import SafetyFilter
 from loadshare.safety.limits import CommandLimiter, bound_ee_offset, joint_targets
 from loadshare.safety.param_check import ParameterRamp, require_stable
 from loadshare.safety.scan_points import ScanFusion, novel_scan_points
 from loadshare.variable_admittance import VariableAdmittance, variable_enabled
 from loadshare.wrench import WrenchPipeline
 
+# the board is above what is inside its outline, the arm is not (SafetyFilter.set_extra_shapes)
+_BOARD_AND_ARM_ABOVE_INSIDE = np.array([True, False])
 _MAX_TARGET_LEAD_RAD = (
     0.05  # [rad] how far a streamed joint target may run ahead of the measurement
 )
@@ -474,9 +476,10 @@ class Controller:
         )
         twist_safe, safety_scale = ik.twist_base, ik.scale
         if self.safety_filter is not None:
-            points_base = self._obstacle_points_base(pose_odom)
             if safety.cover_board_and_arm:
-                points_base = self._cover_board_and_arm(T_base_grasp, points_base)
+                points_base = self._cover_board_and_arm(T_base_grasp, pose_odom)
+            else:
+                points_base = self._obstacle_points_base(pose_odom)
             # (the filter's input checks hold by construction here: a float64 (3,) twist, the
             # (N, 2) points built above, the clamped dt, the limiter's finite last command)
             sres = self.safety_filter.filter_checked(
@@ -550,46 +553,33 @@ class Controller:
         )
 
     # ------------------------------------------------------------------ helpers
-    def _cover_board_and_arm(self, T_base_grasp: FloatArray, points_base: FloatArray) -> FloatArray:
-        """Give the filter this cycle's board and arm rectangles; mask the partner's points.
+    def _cover_board_and_arm(self, T_base_grasp: FloatArray, pose_odom: FloatArray) -> FloatArray:
+        """Give the filter this cycle's board and arm rectangles; the filter's points in
+        ``base_link`` without the partner's.
 
         The board runs ``board_length_m`` along the grasp's x axis, ``board_width_m`` wide; the arm
         is a rectangle ``2·arm_half_width_m`` wide from the arm mount to the grasp. Obstacles are
         vertical prisms (a LIDAR point stands for everything above it). Points near the partner,
         who holds the board's far end, are the partner's and are dropped (the field's human mask).
+        One compiled call (``_controller_kernels.cover_board_and_arm``), then the filter's table.
 
         Returns:
             The points without the partner's (N', 2), base_link [m].
         """
         assert self.safety_filter is not None
-        # the board's planar pose, planar_pose_of(T_base_grasp @ T_grasp_board) to the bit, compiled
-        board = planar_pose_of_product(T_base_grasp, self._T_grasp["board"])
-        length = self.params.robot.board_length_m
-        width = self.params.field_model.board_width_m
-        c, s = math.cos(board[2]), math.sin(board[2])
-        mount = self.params.robot.arm_mount_xyz_m
-        gx, gy = float(T_base_grasp[0, 3]), float(T_base_grasp[1, 3])
-        reach = math.hypot(gx - mount[0], gy - mount[1])
-        bodies = (
-            # a point under the board's outline is an obstacle lower than the board (a prism as
-            # tall would be in contact): it is not the board's to avoid
-            BodyRectangle((0.5 * length, 0.5 * width),
-                          (board[0] + 0.5 * length * c, board[1] + 0.5 * length * s), board[2],
-                          above_what_is_inside=True),
-            BodyRectangle((0.5 * reach, self.params.safety.arm_half_width_m),
-                          (0.5 * (gx + mount[0]), 0.5 * (gy + mount[1])),
-                          math.atan2(gy - mount[1], gx - mount[0])),
-        )
-        self.safety_filter.set_extra_bodies(bodies)
-        fp = self.params.field_model
-        end_x = board[0] + (length + fp.human_offset_m) * c
-        end_y = board[1] + (length + fp.human_offset_m) * s
-        # the field model's partner mask in base_link (its checks hold here: the points built
-        # this cycle, the radius a validated parameter)
-        if not (math.isfinite(end_x) and math.isfinite(end_y)):
-            return points_base
-        keep = human_keep_mask_checked(points_base, end_x, end_y, fp.human_mask_radius_m)
-        return points_base if keep.all() else points_base[keep]
+        fp, robot = self.params.field_model, self.params.robot
+        mount = robot.arm_mount_xyz_m
+        c, s = math.cos(pose_odom[2]), math.sin(pose_odom[2])
+        points_base, shapes = cover_board_and_arm(
+            self._filter_points_odom, float(pose_odom[0]), float(pose_odom[1]), c, s,
+            T_base_grasp, self._T_grasp["board"], float(robot.board_length_m),
+            float(fp.board_width_m), float(mount[0]), float(mount[1]),
+            float(self.params.safety.arm_half_width_m), float(fp.human_offset_m),
+            float(fp.human_mask_radius_m))
+        # a point under the board's outline is an obstacle lower than the board (a prism as tall
+        # would be in contact): it is not the board's to avoid
+        self.safety_filter.set_extra_shapes(shapes, _BOARD_AND_ARM_ABOVE_INSIDE)
+        return points_base
 
     def _ingest_scans(
         self, inputs: ControllerInputs, faults: list[InputFault], T_base_grasp: FloatArray | None

@@ -145,6 +145,60 @@ BODY_COLUMNS = 8
 # (ALLOWED: 1.0 where a bound may certify its point this step).
 N_X, N_Y, G, RHO, BUDGET, SIGN_G, ABS_G, NEED_L, NEED_R, OWED_L, OWED_R, ALLOWED = range(12)
 STATE_PLANES = 12
+# Columns of a body's shape (one row per extra rectangle): half-extents, centre, yaw in base_link.
+SHAPE_HX, SHAPE_HY, SHAPE_CX, SHAPE_CY, SHAPE_YAW = range(5)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def bodies_table(footprint_hx: float, footprint_hy: float, shapes: FloatArray,
+                 above_inside: NDArray[np.bool_], above_m: float, penetration_m: float
+                 ) -> tuple[FloatArray, FloatArray, float]:  # pragma: no cover (compiled)
+    """The body table (``BODY_*`` columns: the footprint, then the ``shapes`` in order), the moved
+    bodies' frames (k, 7): (body, cx, cy, and the rotation row by row), and the largest radius.
+
+    A body's radius is ``hypot(cx, cy) + hypot(hx, hy)`` (CPython's ``math.hypot``); it is moved
+    when its centre or yaw is not zero; its ``BODY_REAL_ABOVE`` is ``above_m`` where
+    ``above_inside`` (the board: see ``SafetyFilter.set_extra_bodies``), else ``penetration_m``.
+    The largest radius is Python's ``max`` of the list (the first of equals; NaN as ``max`` has it).
+    """
+    k = shapes.shape[0] + 1
+    table = np.empty((k, BODY_COLUMNS))
+    n_moved = 0
+    for i in range(k):
+        if i == 0:
+            hx, hy, cx, cy, yaw, above = footprint_hx, footprint_hy, 0.0, 0.0, 0.0, False
+        else:
+            hx, hy = shapes[i - 1, SHAPE_HX], shapes[i - 1, SHAPE_HY]
+            cx, cy, yaw = shapes[i - 1, SHAPE_CX], shapes[i - 1, SHAPE_CY], shapes[i - 1, SHAPE_YAW]
+            above = above_inside[i - 1]
+        moved = cx != 0.0 or cy != 0.0 or yaw != 0.0
+        table[i, BODY_HX] = hx
+        table[i, BODY_HY] = hy
+        table[i, BODY_CX] = cx
+        table[i, BODY_CY] = cy
+        table[i, BODY_YAW] = yaw
+        table[i, BODY_RADIUS] = hypot(cx, cy) + hypot(hx, hy)
+        table[i, BODY_REAL_ABOVE] = above_m if above else penetration_m
+        table[i, BODY_MOVED] = 1.0 if moved else 0.0
+        n_moved += 1 if moved else 0
+    frames = np.empty((n_moved, 7))
+    j = 0
+    radius = table[0, BODY_RADIUS]
+    for i in range(k):
+        if i > 0 and table[i, BODY_RADIUS] > radius:
+            radius = table[i, BODY_RADIUS]
+        if table[i, BODY_MOVED] != 0.0:
+            yaw = table[i, BODY_YAW]
+            c, s = math.cos(yaw), math.sin(yaw)
+            frames[j, 0] = i
+            frames[j, 1] = table[i, BODY_CX]
+            frames[j, 2] = table[i, BODY_CY]
+            frames[j, 3] = c
+            frames[j, 4] = -s
+            frames[j, 5] = s
+            frames[j, 6] = c
+            j += 1
+    return table, frames, radius
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

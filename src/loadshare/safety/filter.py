@@ -46,6 +46,7 @@ from loadshare.errors import InputError
 from loadshare.io_types import FloatArray, StatusCode
 from loadshare.params import LimitsParams, SafetyParams
 from loadshare.safety._filter_kernels import (
+    bodies_table,
     gather_rows_in_frames,
     hard_rows,
     influence_distance,
@@ -200,35 +201,35 @@ class SafetyFilter:
     def set_extra_bodies(self, extra_bodies: tuple[BodyRectangle, ...]) -> None:
         """Replace the rectangles kept clear besides the footprint (e.g. the board and the arm at
         this cycle's pose relative to the base)."""
-        bodies = (self._footprint, *extra_bodies)
-        self.bodies = bodies
-        # The compiled loops' view of the bodies (_filter_kernels.BODY_* columns) and, for each body moved
-        # or turned on the base, the offset and rotation that give the points in its frame. Over a
-        # body that is above what it covers (the board), a point closer than half of d_stop came
-        # from under it: the rows and the verification keep a point that approaches from outside
-        # at 0.75 d_stop or more, so only an obstacle lower than the body gets that close.
-        # (Called every cycle with the board and the arm: plain floats, one table, no temporaries.)
-        above, penetration = 0.5 * self.params.d_stop_m, -self.params.max_penetration_m
-        table = np.empty((len(bodies), 8))
-        radii = []
-        # (body, cx, cy, and the rotation row by row)
-        frames: list[tuple[int, float, float, float, float, float, float]] = []
-        for i, body in enumerate(bodies):
-            hx, hy = body.half_extents_m
-            cx, cy = body.center_xy_m
-            yaw = body.yaw_rad
-            radius = math.hypot(cx, cy) + math.hypot(hx, hy)
-            radii.append(radius)
-            moved = cx != 0.0 or cy != 0.0 or yaw != 0.0
-            table[i] = (hx, hy, cx, cy, yaw, radius,
-                        above if body.above_what_is_inside else penetration, 1.0 if moved else 0.0)
-            if moved:
-                c, s = math.cos(yaw), math.sin(yaw)
-                frames.append((i, cx, cy, c, -s, s, c))
-        self._radii = radii
-        self._radius = max(radii)
-        self._frames = np.array(frames, dtype=np.float64).reshape(-1, 7)
-        self._bodies_table = table
+        shapes = np.array([(*b.half_extents_m, *b.center_xy_m, b.yaw_rad) for b in extra_bodies],
+                          dtype=np.float64).reshape(-1, 5)
+        self.set_extra_shapes(shapes,
+                              np.array([b.above_what_is_inside for b in extra_bodies], dtype=bool))
+
+    def set_extra_shapes(self, shapes: FloatArray, above_inside: NDArray[np.bool_]) -> None:
+        """:meth:`set_extra_bodies` from arrays: ``shapes`` (k, 5) float64, one row per rectangle
+        (hx, hy, cx, cy, yaw) [m, rad] in ``base_link``, and ``above_inside`` (k,) bool (the
+        rectangle is above what is inside its outline, as the board). The controller's hot path:
+        nothing is checked."""
+        self._shapes, self._above_inside = shapes, above_inside
+        # The compiled loops' view of the bodies (_filter_kernels.BODY_* columns) and, for each body
+        # moved or turned on the base, the offset and rotation that give the points in its frame.
+        # Over a body that is above what it covers (the board), a point closer than half of d_stop
+        # came from under it: the rows and the verification keep a point that approaches from
+        # outside at 0.75 d_stop or more, so only an obstacle lower than the body gets that close.
+        hx, hy = self._footprint.half_extents_m
+        self._bodies_table, self._frames, self._radius = bodies_table(
+            hx, hy, shapes, above_inside, 0.5 * self.params.d_stop_m,
+            -self.params.max_penetration_m)
+
+    @property
+    def bodies(self) -> tuple[BodyRectangle, ...]:
+        """The rectangles kept clear: the footprint, then the extra bodies."""
+        extra = tuple(
+            BodyRectangle((float(r[0]), float(r[1])), (float(r[2]), float(r[3])), float(r[4]),
+                          above_what_is_inside=bool(a))
+            for r, a in zip(self._shapes, self._above_inside, strict=True))
+        return (self._footprint, *extra)
 
     def influence_distance_m(self, dt_s: float, speed_mps: float | None = None,
                              yaw_rate_radps: float | None = None) -> float:
@@ -347,7 +348,7 @@ class SafetyFilter:
             _ZERO3 if u_ref is None else u_ref, has_prev, _ZERO3 if prev is None else prev, self._a,
             self._alpha, max(self.params.delay_s, dt_s), float(dt_s), FACE_BONUS,
             self.params.yaw_budget_fraction, lim.base_speed_mps, lim.base_yaw_rate_radps)
-        nb1 = len(self.bodies) + 1
+        nb1 = self._bodies_table.shape[0] + 1
         seen = _Seen(clearance, seen_points, index[:nb1])
         m = state.shape[1]
         if u_ref is None or m == 0:
