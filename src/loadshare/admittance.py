@@ -176,10 +176,10 @@ class TwoMassAdmittance:
         """Set the virtual base twist (vx, vy, wz), keeping e and v: ``set_state`` of the state with
         that base twist (the same check: every state component finite)."""
         w = np.asarray(twist_base, dtype=np.float64)
-        if w.shape == (3,) and math.isfinite(float(w.sum()) + float(self._s[:12].sum())):
+        if w.shape == (3,) and all_finite(w) and all_finite(self._s[:12]):
             self._s[12:] = w
             return
-        state = self.state  # a non-finite component (or an overflowing sum): the full check
+        state = self.state  # a non-finite component: the full check (it raises)
         state.twist_base[list(BASE_AXES)] = w
         self.set_state(state)
 
@@ -204,16 +204,17 @@ class TwoMassAdmittance:
         Returns:
             (3,) the virtual base twist after the correction [m/s, m/s, rad/s].
         """
-        u = _vec("twist_executed", twist_executed, 3)
+        u0, u1, u2 = _vec("twist_executed", twist_executed, 3).tolist()
         w = self._s[12:]
-        dx, dy = w[0] - u[0], w[1] - u[1]
+        w0, w1, w2 = w.tolist()  # plain floats: the same IEEE arithmetic as numpy's scalars
+        dx, dy = w0 - u0, w1 - u1
         ahead = math.hypot(dx, dy)
         if ahead > bound_linear_mps:
             k = bound_linear_mps / ahead
-            w[0], w[1] = u[0] + k * dx, u[1] + k * dy
-        dz = w[2] - u[2]
+            w[0], w[1] = u0 + k * dx, u1 + k * dy
+        dz = w2 - u2
         if abs(dz) > bound_yaw_radps:
-            w[2] = u[2] + math.copysign(bound_yaw_radps, dz)
+            w[2] = u2 + math.copysign(bound_yaw_radps, dz)
         return w.copy()
 
     def reset(self, x_error: ArrayLike | None = None) -> None:
