@@ -71,3 +71,63 @@ def test_the_per_axis_integrals_equal_the_numpy_reference_to_the_bit() -> None:
         h = float(rng.uniform(0.001, 0.05))
         for x, y in zip(step_integrals(*args, h), reference_step_integrals(*args, h), strict=True):
             np.testing.assert_array_equal(x, y)
+
+
+GLUE_CASES = [
+    {},  # the defaults: the light band and the fall window on
+    {"tank_initial_j": 0.3, "tank_min_j": 0.25, "harvest_fraction": 0.1},  # refusals
+    {"light_band_time_s": (0.0, 0.0, 0.0)},  # the law without the band
+    {"fall_window_s": 0.02},  # the window's other branch (fall not longer than the short one)
+]
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("case", range(len(GLUE_CASES)))
+def test_the_compiled_law_step_equals_the_python_glue_it_replaced_to_the_bit(
+    seed: int, case: int
+) -> None:
+    """Session 13: the schedule, the window, the base step and the tank in one compiled call, against
+    the Python of session 12 (tests/reference/variable_admittance_glue.py): 5000 steps with a
+    parameter change at step 200 (its sums summed afresh; again 4096 steps later, by the count) and a
+    reset at 4700; at 200 Hz the long window outgrows its ring's first 64 rows."""
+    from reference.variable_admittance_glue import VariableAdmittance as GlueAdmittance
+
+    rng = np.random.default_rng(100 + seed)
+    params = AdmittanceParams(variable=VariableAdmittanceParams(**GLUE_CASES[case]))  # type: ignore[arg-type]
+    ours, ref = VariableAdmittance(params), GlueAdmittance(params)
+    adm_ours, adm_ref = TwoMassAdmittance(params), TwoMassAdmittance(params)
+    pose = np.zeros(3)
+    f = rng.normal(0.0, 10.0, 6)
+    for k in range(5000):
+        if k % 60 == 0:
+            f = rng.normal(0.0, 8.0, 6) * rng.uniform(0.0, 2.0)
+            if rng.uniform() < 0.3:
+                f[0] = -abs(f[0]) - 5.0  # a push (the rail)
+        if k == 200:  # a runtime change: the level and the tank carry over
+            changed = dataclasses.replace(params.variable, fall_time_s=0.9, level_window_s=0.08)
+            params2 = dataclasses.replace(params, variable=changed)
+            ours.set_params(params2)
+            ref.set_params(params2)
+        if k == 4700:
+            ours.reset()
+            ref.reset()
+        wrench = f + rng.normal(0.0, 0.5, 6)
+        wrench_obs = rng.normal(0.0, 3.0, 3) * (rng.uniform() < 0.3)
+        clearance = None if rng.uniform() < 0.2 else float(rng.uniform(0.0, 1.0))
+        dt = 0.005 if rng.uniform() < 0.8 else float(rng.choice([0.004, 0.008, 0.012, 0.02]))
+        twist = None if rng.uniform() < 0.2 else rng.normal(0.0, 0.5, 3)
+        with_pose = rng.uniform() < 0.9
+        a = ours.step(adm_ours, wrench, wrench_obs, dt, pose if with_pose else None, twist, clearance)
+        b = ref.step(adm_ref, wrench, wrench_obs, dt, pose if with_pose else None, twist, clearance)
+        for field in dataclasses.fields(a):
+            np.testing.assert_array_equal(getattr(a, field.name), getattr(b, field.name),
+                                          err_msg=f"{field.name} at step {k}")
+        assert dataclasses.astuple(ours.last_balance) == dataclasses.astuple(ref.last_balance), k
+        assert (ours.intent_level, ours.applied_level, ours.tank_energy_j, ours.tank_min_j) == (
+            ref.intent_level, ref.applied_level, ref.tank_energy_j, ref.tank_min_j), k
+        np.testing.assert_array_equal(ours.damping_base, ref.damping_base)
+        np.testing.assert_array_equal(ours.light_actuator, ref.light_actuator)
+        assert ours.on_rail == ref.on_rail
+        np.testing.assert_array_equal(adm_ours.state.twist_base, adm_ref.state.twist_base)
+        pose = pose + np.concatenate([rng.normal(0.0, 0.01, 2), rng.normal(0.0, 0.01, 1)])
+    assert ours._window.shape[0] > 64 or GLUE_CASES[case].get("fall_window_s") == 0.02

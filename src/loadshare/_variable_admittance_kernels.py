@@ -9,6 +9,7 @@ import math
 import numba
 import numpy as np
 
+from loadshare._exact_math_kernels import hypot
 from loadshare.arrays import FloatArray
 
 
@@ -205,3 +206,201 @@ def _band_balance(w0: FloatArray, u: FloatArray, held: FloatArray, active: np.nd
         injection += (held[i] - u[i]) * int_w
         kinetic += 0.5 * mass[i] * (w1 * w1 - w0[i] * w0[i])
     return port, harvest, injection, kinetic
+
+
+# ------------------------------------------------------------------ the intent level and its window
+# The law's state (VariableAdmittance._state) and parameters (VariableAdmittance._law), by index.
+(S_P_FILT, S_P_RATE, S_LAM, S_APPLIED, S_TANK, S_TANK_MIN_SEEN, S_SUM_H, S_SUM_HL, S_SINCE,
+ S_HEAD, S_COUNT) = range(11)
+STATE_SIZE = 11
+(L_POWER_HZ, L_MIN_SPEED, L_RELEASE, L_RISE, L_FALL, L_ENGAGE, L_RATE_TOL, L_OBS_CLEAR, L_OBS_BAND,
+ L_OBS_FORCE, L_SHORT, L_LONG, L_TANK_MAX, L_TANK_MIN, L_HARVEST) = range(15)
+LAW_SIZE = 15
+_RESUM_STEPS = 4096  # the long window's running sums are summed afresh this often
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _max(a: float, b: float) -> float:  # pragma: no cover (compiled)
+    """Python's ``max(a, b)`` (``a`` unless ``b > a``: its NaN rule too)."""
+    return b if b > a else a
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _min(a: float, b: float) -> float:  # pragma: no cover (compiled)
+    """Python's ``min(a, b)`` (``a`` unless ``b < a``)."""
+    return b if b < a else a
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def fall_drive_kernel(along_n: float, power_rate_wps: float, engage_force_n: float,
+                      power_rate_tolerance_wps: float) -> float:  # pragma: no cover (compiled)
+    """``variable_admittance.fall_drive``: g ∈ [0, 1], the share of the full fall rate."""
+    if engage_force_n > 0:
+        pull = _min(1.0, _max(0.0, 2.0 * along_n / engage_force_n - 1.0))
+    else:
+        pull = 1.0 if along_n > 0.0 else 0.0
+    tol = power_rate_tolerance_wps
+    no_fall = 1.0 if power_rate_wps >= 0 else 0.0
+    easing = _min(1.0, _max(0.0, 2.0 + power_rate_wps / tol)) if tol > 0 else no_fall
+    return pull * easing
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def obstacle_level_kernel(has_obs: bool, fx: float, fy: float, tz: float, has_clearance: bool,
+                          clearance_m: float, d_on_m: float, band_m: float,
+                          force_on_n: float) -> float:  # pragma: no cover (compiled)
+    """``variable_admittance.obstacle_level``: λ_obs ∈ [0, 1] (``has_obs``/``has_clearance``:
+    the force and the clearance are known)."""
+    level = 0.0
+    if has_clearance:
+        if band_m > 0.0:
+            level = _min(1.0, _max(0.0, (d_on_m + band_m - clearance_m) / band_m))
+        elif clearance_m < d_on_m:
+            level = 1.0
+    if has_obs:
+        force = _max(hypot(fx, fy), abs(tz) / 0.5)
+        if force_on_n > 0.0:
+            level = _max(level, _min(1.0, force / force_on_n))
+        elif force > 0.0:
+            level = 1.0
+    return level
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def schedule_kernel(state: FloatArray, law: FloatArray, fx: float, fy: float, wx: float, wy: float,
+                    h: float, has_obs: bool, ox: float, oy: float, oz: float, has_clearance: bool,
+                    clearance_m: float) -> float:  # pragma: no cover (compiled)
+    """``VariableAdmittance.schedule``: advance λ (and the power filter) in ``state``; return λ."""
+    power = fx * wx + fy * wy
+    alpha = -math.expm1(-2.0 * math.pi * law[L_POWER_HZ] * h)
+    p_filt = state[S_P_FILT]
+    filtered = p_filt + alpha * (power - p_filt)
+    state[S_P_RATE] = state[S_P_RATE] + alpha * ((filtered - p_filt) / h - state[S_P_RATE])
+    state[S_P_FILT] = filtered
+    speed = hypot(wx, wy)
+    along = power / speed if speed > 0.0 else 0.0
+    lam_prev = state[S_LAM]
+    if speed < law[L_MIN_SPEED] or along <= -law[L_RELEASE]:
+        lam = _min(1.0, lam_prev + h / law[L_RISE])
+    else:
+        g = fall_drive_kernel(along, state[S_P_RATE], law[L_ENGAGE], law[L_RATE_TOL])
+        lam = _max(0.0, lam_prev - g * h / law[L_FALL])
+    lam_obs = obstacle_level_kernel(has_obs, ox, oy, oz, has_clearance, clearance_m,
+                                    law[L_OBS_CLEAR], law[L_OBS_BAND], law[L_OBS_FORCE])
+    state[S_LAM] = _max(lam, _min(lam_obs, lam_prev + h / law[L_RISE]))
+    return state[S_LAM]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def resum_kernel(state: FloatArray, window: FloatArray) -> None:  # pragma: no cover (compiled)
+    """``VariableAdmittance._resum``: Σh and Σhλ over the window, oldest first (Python's ``sum``
+    of the interpreter the module was written on, 3.11: left to right), and no steps since."""
+    cap = window.shape[0]
+    head, count = int(state[S_HEAD]), int(state[S_COUNT])
+    total = 0.0
+    weighted = 0.0
+    for k in range(count):
+        total += window[(head + k) % cap, 0]
+    for k in range(count):
+        i = (head + k) % cap
+        weighted += window[i, 0] * window[i, 1]
+    state[S_SUM_H] = total
+    state[S_SUM_HL] = weighted
+    state[S_SINCE] = 0.0
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def smooth_kernel(state: FloatArray, window: FloatArray, law: FloatArray, lam: float,
+                  h: float) -> float:  # pragma: no cover (compiled)
+    """``VariableAdmittance.smooth``: add (h, λ) to the window (a ring of (h, λ) rows, ``state``'s
+    head and count; at least one free row) and return the window's level, kept in ``state``."""
+    cap = window.shape[0]
+    head, count = int(state[S_HEAD]), int(state[S_COUNT])
+    tail = (head + count) % cap
+    window[tail, 0] = h
+    window[tail, 1] = lam
+    count += 1
+    short_s, fall_s = law[L_SHORT], law[L_LONG]
+    if fall_s <= short_s:
+        total = 0.0
+        for k in range(count):
+            total += window[(head + k) % cap, 0]
+        while count > 1 and total - window[head, 0] >= short_s - 1e-12:
+            total -= window[head, 0]
+            head = (head + 1) % cap
+            count -= 1
+        weighted = 0.0
+        steps = 0.0
+        for k in range(count):
+            i = (head + k) % cap
+            weighted += window[i, 0] * window[i, 1]
+        for k in range(count):
+            steps += window[(head + k) % cap, 0]
+        state[S_HEAD], state[S_COUNT] = head, count
+        state[S_APPLIED] = weighted / steps
+        return state[S_APPLIED]
+    state[S_SUM_H] = state[S_SUM_H] + h
+    state[S_SUM_HL] = state[S_SUM_HL] + h * lam
+    state[S_SINCE] = state[S_SINCE] + 1.0
+    state[S_HEAD], state[S_COUNT] = head, count
+    if state[S_SINCE] >= _RESUM_STEPS:
+        resum_kernel(state, window)
+    while count > 1 and state[S_SUM_H] - window[head, 0] >= fall_s - 1e-12:
+        step, level = window[head, 0], window[head, 1]
+        head = (head + 1) % cap
+        count -= 1
+        state[S_SUM_H] = state[S_SUM_H] - step
+        state[S_SUM_HL] = state[S_SUM_HL] - step * level
+    state[S_HEAD], state[S_COUNT] = head, count
+    weight = 0.0
+    level_sum = 0.0
+    for k in range(count):
+        i = (head + count - 1 - k) % cap
+        if weight > 0.0 and weight >= short_s - 1e-12:
+            break
+        weight += window[i, 0]
+        level_sum += window[i, 0] * window[i, 1]
+    short = level_sum / weight
+    long = state[S_SUM_HL] / state[S_SUM_H]
+    state[S_APPLIED] = short if long - short <= 1e-12 else _min(1.0, long)
+    return state[S_APPLIED]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def law_step(state: FloatArray, window: FloatArray, law: FloatArray, fx: float, fy: float,
+             wx: float, wy: float, h: float, has_obs: bool, ox: float, oy: float, oz: float,
+             has_clearance: bool, clearance_m: float, w0: FloatArray, thesis: FloatArray,
+             active: np.ndarray, damping: FloatArray, mass: FloatArray, f_min: FloatArray,
+             push_scale: FloatArray, on_rail: bool, band_on: bool, tau: FloatArray,
+             band: FloatArray) -> tuple[FloatArray, FloatArray, float, float, float, float, bool,
+                                        FloatArray]:  # pragma: no cover (compiled)
+    """``VariableAdmittance.step`` after the constant-gain step: the level (schedule, window), the
+    scaled base step (:func:`variable_base_step_band`, or :func:`variable_base_step` without the
+    low band) and the tank, in ``state`` and ``window``.
+
+    Returns:
+        (w1, s, port, harvest, injection, kinetic, refused, f̃) as the base step returns them
+        (f̃ zeros without the low band).
+    """
+    lam = schedule_kernel(state, law, fx, fy, wx, wy, h, has_obs, ox, oy, oz, has_clearance,
+                          clearance_m)
+    level = smooth_kernel(state, window, law, lam, h)
+    if band_on:
+        w1, s, port, harvest, injection, kinetic, refused, light = variable_base_step_band(
+            w0, thesis, h, active, damping, mass, f_min, push_scale, level, on_rail,
+            state[S_TANK], law[L_TANK_MIN], law[L_HARVEST], tau, band)
+    else:
+        light = np.zeros(3)
+        w1, s, port, harvest, injection, kinetic, refused = variable_base_step(
+            w0, thesis, h, active, damping, mass, f_min, push_scale, level, on_rail,
+            state[S_TANK], law[L_TANK_MIN], law[L_HARVEST])
+    if refused:  # λ restarts at 1, the window holds this step at 1
+        state[S_LAM] = 1.0
+        state[S_APPLIED] = 1.0
+        state[S_HEAD], state[S_COUNT] = 0.0, 1.0
+        window[0, 0] = h
+        window[0, 1] = 1.0
+        resum_kernel(state, window)
+    state[S_TANK] = _min(law[L_TANK_MAX], state[S_TANK] + harvest - injection)
+    state[S_TANK_MIN_SEEN] = _min(state[S_TANK_MIN_SEEN], state[S_TANK])
+    return w1, s, port, harvest, injection, kinetic, refused, light

@@ -155,21 +155,32 @@ the rail the partner cannot steer the robot sideways (a pivot cannot): that is t
 **Default per model**: ``variable.enabled: null`` resolves to on with ``obstacle.model: field`` and
 off with ``thesis`` (:func:`variable_enabled`); the thesis reproductions pin the thesis model and
 so keep the constant gains. ``admittance.variable.enabled: true/false`` forces it either way.
+
+**Compiled** (issue 16): after the constant-gain step, :meth:`VariableAdmittance.step` is one
+compiled call (``_variable_admittance_kernels.law_step``: the schedule, the level's window kept as
+a ring of (h, λ) rows, the scaled base step and the tank), equal to the bit to the Python it
+replaced (``tests/reference/variable_admittance_glue.py``): 29.5 → 19.5 µs a step, warm. Its sums
+run left to right, as Python 3.11's ``sum`` does (3.12's compensated ``sum`` would round the
+Python reference, not this code, differently).
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from loadshare import _variable_admittance_kernels as kernels
 from loadshare._variable_admittance_kernels import (
     axis_integrals,
-    variable_base_step,
-    variable_base_step_band,
+    fall_drive_kernel,
+    law_step,
+    obstacle_level_kernel,
+    resum_kernel,
+    schedule_kernel,
+    smooth_kernel,
 )
 from loadshare.admittance import BASE_AXES, AdmittanceResult, TwoMassAdmittance
 from loadshare.arrays import FloatArray
@@ -238,16 +249,8 @@ def fall_drive(along_n: float, power_rate_wps: float, p: VariableAdmittanceParam
         power_rate_wps: dP̃/dt, the rate of the low-passed power F·v [W/s].
         p: the variable-admittance parameters.
     """
-    pull = (
-        min(1.0, max(0.0, 2.0 * along_n / p.engage_force_n - 1.0))
-        if p.engage_force_n > 0
-        else (1.0 if along_n > 0.0 else 0.0)
-    )
-    tol = p.power_rate_tolerance_wps
-    easing = (
-        min(1.0, max(0.0, 2.0 + power_rate_wps / tol)) if tol > 0 else float(power_rate_wps >= 0)
-    )
-    return pull * easing
+    return fall_drive_kernel(float(along_n), float(power_rate_wps), float(p.engage_force_n),
+                             float(p.power_rate_tolerance_wps))
 
 
 def obstacle_level(
@@ -266,21 +269,15 @@ def obstacle_level(
         clearance_m: the obstacle model's clearance [m] (None: not known).
         p: the variable-admittance parameters.
     """
-    level = 0.0
-    if clearance_m is not None:
-        d_on, band = p.obstacle_clearance_m, p.obstacle_band_m
-        if band > 0.0:
-            level = min(1.0, max(0.0, (d_on + band - clearance_m) / band))
-        elif clearance_m < d_on:
-            level = 1.0
+    has_obs = wrench_obs is not None
+    fx = fy = tz = 0.0
     if wrench_obs is not None:
         w = np.asarray(wrench_obs, dtype=np.float64)
-        force = max(math.hypot(float(w[0]), float(w[1])), abs(float(w[2])) / 0.5)
-        if p.obstacle_force_n > 0.0:
-            level = max(level, min(1.0, force / p.obstacle_force_n))
-        elif force > 0.0:
-            level = 1.0
-    return level
+        fx, fy, tz = float(w[0]), float(w[1]), float(w[2])
+    return obstacle_level_kernel(
+        has_obs, fx, fy, tz, clearance_m is not None,
+        0.0 if clearance_m is None else float(clearance_m), float(p.obstacle_clearance_m),
+        float(p.obstacle_band_m), float(p.obstacle_force_n))
 
 
 class VariableAdmittance:
@@ -302,6 +299,12 @@ class VariableAdmittance:
         """Use new parameters (a runtime change); the intent level and the tank carry over."""
         p = params.variable
         self._p = p
+        self._law = np.array([
+            p.power_filter_hz, p.min_speed_mps, p.release_force_n, p.rise_time_s, p.fall_time_s,
+            p.engage_force_n, p.power_rate_tolerance_wps, p.obstacle_clearance_m,
+            p.obstacle_band_m, p.obstacle_force_n, p.level_window_s, p.fall_window_s,
+            p.tank_max_j, p.tank_min_j, p.harvest_fraction], dtype=np.float64)
+        assert self._law.size == kernels.LAW_SIZE
         self._resum()  # the long window's sums afresh (kept only while fall_window_s is on)
         self._tau = np.asarray(p.light_band_time_s, dtype=np.float64)
         self._band_on = bool(np.any(self._tau > 0.0))
@@ -317,72 +320,55 @@ class VariableAdmittance:
 
     def reset(self) -> None:
         """Thesis damping (λ = 1), the tank at its initial level, the power filter at zero."""
-        self._lam = 1.0
-        self._tank_j = self._p.tank_initial_j
-        self._tank_min_seen_j = self._tank_j
-        self._p_filt = 0.0
-        self._p_rate = 0.0
+        # the law's state (_variable_admittance_kernels.S_*): P̃ and its rate, λ, the applied
+        # level, the tank and its lowest level, the long window's Σh, Σhλ and steps since they
+        # were summed afresh, and the window's ring (head, count) of (h, λ) rows
+        self._state = np.zeros(kernels.STATE_SIZE)
+        self._state[kernels.S_LAM] = self._state[kernels.S_APPLIED] = 1.0
+        self._state[kernels.S_TANK] = self._state[kernels.S_TANK_MIN_SEEN] = self._p.tank_initial_j
+        self._window = np.zeros((64, 2))  # grown by _room() when full
         self.last_balance = TankStep(0.0, 0.0, 0.0, 0.0)
         self._rail: FloatArray | None = None
         self._last_scale = np.ones(3)
-        self._window: deque[tuple[float, float]] = deque()  # (h, λ) of the last level_window_s
-        self._sums = (0.0, 0.0, 0)  # Σh, Σhλ over the window (with fall_window_s) and steps since
-        self._applied = 1.0
         self._band = np.zeros(3)  # f̃ per base axis: the light band's filter state
+
+    def _room(self) -> None:
+        """At least one free row in the window's ring (the oldest row first after a growth)."""
+        head, count = int(self._state[kernels.S_HEAD]), int(self._state[kernels.S_COUNT])
+        cap = self._window.shape[0]
+        if count < cap:
+            return
+        order = (head + np.arange(count)) % cap
+        self._window = np.concatenate([self._window[order], np.zeros((cap, 2))])
+        self._state[kernels.S_HEAD] = 0.0
 
     @property
     def intent_level(self) -> float:
         """λ ∈ [0, 1]: 1 is the thesis damping, 0 the floor."""
-        return self._lam
+        return float(self._state[kernels.S_LAM])
 
     @property
     def applied_level(self) -> float:
         """The level the damping of the last step used: λ averaged over ``level_window_s``."""
-        return self._applied
+        return float(self._state[kernels.S_APPLIED])
 
     def smooth(self, lam: float, h: float) -> float:
         """Add λ of a step of length ``h`` to the window and return the window's time-weighted mean.
 
         A moving average of a rate-limited level keeps its bounds and its rate limits, reaches a
         constant level exactly (the thesis step to the bit at λ = 1) and removes the ripple a
-        clearance updated only at the scan rate (40 Hz) would put on λ_obs near walls.
+        clearance updated only at the scan rate (40 Hz) would put on λ_obs near walls. A fall is
+        followed over the longer window ``fall_window_s`` (its corners rounded), a rise over the
+        short one (the newest entries): the larger of the two means. The long window holds 300
+        steps at 500 Hz, so its sums run along (summed afresh every 4096 steps and on a change).
+        (Compiled: ``_variable_admittance_kernels.smooth_kernel``.)
         """
-        window = self._window
-        window.append((h, lam))
-        short_s, fall_s = self._p.level_window_s, self._p.fall_window_s
-        if fall_s <= short_s:
-            total = sum(step for step, _ in window)
-            while len(window) > 1 and total - window[0][0] >= short_s - 1e-12:
-                total -= window.popleft()[0]
-            self._applied = sum(step * level for step, level in window) / sum(
-                step for step, _ in window
-            )
-            return self._applied
-        # a fall is followed over the longer window (its corners rounded), a rise over the short
-        # one (the newest entries): the larger of the two means. The long window holds 300 steps
-        # at 500 Hz, so its sums run along (resummed exactly every 4096 steps and on a change)
-        self._sums = (self._sums[0] + h, self._sums[1] + h * lam, self._sums[2] + 1)
-        if self._sums[2] >= 4096:
-            self._resum()
-        while len(window) > 1 and self._sums[0] - window[0][0] >= fall_s - 1e-12:
-            step, level = window.popleft()
-            self._sums = (self._sums[0] - step, self._sums[1] - step * level, self._sums[2])
-        weight = level_sum = 0.0
-        for step, level in reversed(window):
-            if weight > 0.0 and weight >= short_s - 1e-12:
-                break
-            weight += step
-            level_sum += step * level
-        short = level_sum / weight
-        long = self._sums[1] / self._sums[0]
-        # the short mean exactly where the two agree (a constant level: 1 is the thesis to the bit)
-        self._applied = short if long - short <= 1e-12 else min(1.0, long)
-        return self._applied
+        self._room()
+        return smooth_kernel(self._state, self._window, self._law, float(lam), float(h))
 
     def _resum(self) -> None:
         """The long window's running sums (Σh, Σhλ, steps since) summed afresh from the window."""
-        self._sums = (sum(step for step, _ in self._window),
-                      sum(step * level for step, level in self._window), 0)
+        resum_kernel(self._state, self._window)
 
     @property
     def light_actuator(self) -> FloatArray:
@@ -393,12 +379,12 @@ class VariableAdmittance:
     @property
     def tank_energy_j(self) -> float:
         """The tank's level [J]."""
-        return self._tank_j
+        return float(self._state[kernels.S_TANK])
 
     @property
     def tank_min_j(self) -> float:
         """The lowest level the tank reached since the last :meth:`reset` [J]."""
-        return self._tank_min_seen_j
+        return float(self._state[kernels.S_TANK_MIN_SEEN])
 
     @property
     def damping_base(self) -> FloatArray:
@@ -422,29 +408,17 @@ class VariableAdmittance:
             wrench_obs: (3,) F_obs (fx, fy, τz) on the base; the level is held at or above
                 :func:`obstacle_level` (None: no obstacle force).
             clearance_m: the obstacle model's clearance [m]; likewise (None: not known).
+
+        (Compiled: ``_variable_admittance_kernels.schedule_kernel``.)
         """
-        p = self._p
-        fx, fy = float(wrench_ext[0]), float(wrench_ext[1])
-        wx, wy = float(twist_base[0]), float(twist_base[1])
-        power = fx * wx + fy * wy
-        alpha = -math.expm1(-2.0 * math.pi * p.power_filter_hz * h)
-        filtered = self._p_filt + alpha * (power - self._p_filt)
-        # the rate of P̃, itself low-passed (the same cutoff): the raw difference quotient of a
-        # first-order filter passes the control rate's Nyquist ripple with a gain of ≈ 12/s, which
-        # fed the fall drive and the base back into a two-step limit cycle of the partner's force
-        self._p_rate += alpha * ((filtered - self._p_filt) / h - self._p_rate)
-        self._p_filt = filtered
-        speed = math.hypot(wx, wy)
-        along = power / speed if speed > 0.0 else 0.0
-        lam_prev = self._lam
-        if speed < p.min_speed_mps or along <= -p.release_force_n:
-            lam = min(1.0, lam_prev + h / p.rise_time_s)
-        else:
-            lam = max(0.0, lam_prev - fall_drive(along, self._p_rate, p) * h / p.fall_time_s)
-        # near obstacles the level is held at or above the obstacle level, approached at the rise rate
-        lam_obs = obstacle_level(wrench_obs, clearance_m, p)
-        self._lam = max(lam, min(lam_obs, lam_prev + h / p.rise_time_s))
-        return self._lam
+        ox = oy = oz = 0.0
+        if wrench_obs is not None:
+            ox, oy, oz = (float(v) for v in np.asarray(wrench_obs, dtype=np.float64)[:3])
+        return schedule_kernel(
+            self._state, self._law, float(wrench_ext[0]), float(wrench_ext[1]),
+            float(twist_base[0]), float(twist_base[1]), float(h), wrench_obs is not None,
+            ox, oy, oz, clearance_m is not None,
+            0.0 if clearance_m is None else float(clearance_m))
 
     @property
     def on_rail(self) -> bool:
@@ -514,32 +488,18 @@ class VariableAdmittance:
         res = admittance.step(f_ext, f_obs, dt_s)
         h = res.dt_s
         v_law = w0 if twist_measured is None else np.asarray(twist_measured, dtype=np.float64)
-        lam = self.schedule(f_ext, v_law, h, np.asarray(wrench_obs, dtype=np.float64), clearance_m)
-        level = self.smooth(lam, h)
-        # a compiled step on the three base axes: φ = exp(−h D/M), the drive's held input, the
-        # scale, the tank's balance (or the thesis step when the tank cannot pay) and the new twist
-        if self._band_on:
-            w1, s, port, harvest, injection, kinetic, refused, self._band = (
-                variable_base_step_band(
-                    w0, res.twist_base_des, h, self._active, self._d_th, self._m_th,
-                    self._f_min, self._push_scale, level, self._rail is not None, self._tank_j,
-                    self._p.tank_min_j, self._p.harvest_fraction, self._tau, self._band))
-        else:
-            self._band = np.zeros(3)
-            w1, s, port, harvest, injection, kinetic, refused = variable_base_step(
-                w0, res.twist_base_des, h, self._active, self._d_th, self._m_th, self._f_min,
-                self._push_scale, level, self._rail is not None, self._tank_j,
-                self._p.tank_min_j, self._p.harvest_fraction)
+        ox, oy, oz = np.asarray(wrench_obs, dtype=np.float64)[:3].tolist()
+        # one compiled call: the level (schedule, then the window's mean), the scaled base step on
+        # the three axes (φ = exp(−h D/M), the drive's held input, the scale, the low band, the
+        # tank's balance or the thesis step when the tank cannot pay) and the tank's new level
+        self._room()
+        w1, s, port, harvest, injection, kinetic, _, self._band = law_step(
+            self._state, self._window, self._law, float(f_ext[0]), float(f_ext[1]),
+            float(v_law[0]), float(v_law[1]), h, True, ox, oy, oz, clearance_m is not None,
+            0.0 if clearance_m is None else float(clearance_m), w0, res.twist_base_des,
+            self._active, self._d_th, self._m_th, self._f_min, self._push_scale,
+            self._rail is not None, self._band_on, self._tau, self._band)
         balance = TankStep(port, harvest, injection, kinetic)
-        if refused:
-            self._lam = self._applied = 1.0
-            self._window.clear()
-            self._window.append((h, 1.0))
-            self._resum()
-        self._tank_j = min(
-            self._p.tank_max_j, self._tank_j + balance.harvest_j - balance.injection_j
-        )
-        self._tank_min_seen_j = min(self._tank_min_seen_j, self._tank_j)
         self._last_scale = s
         admittance.set_base_twist(w1)
         self.last_balance = balance
