@@ -23,6 +23,17 @@ CASES = [
 ]
 
 
+def _assert_same_step(ours: object, ref: object, a: object, b: object, k: int) -> None:
+    """The two steps' results, balances, levels, tank and damping equal to the bit."""
+    for field in dataclasses.fields(a):  # type: ignore[arg-type]
+        np.testing.assert_array_equal(getattr(a, field.name), getattr(b, field.name),
+                                      err_msg=f"{field.name} at step {k}")
+    assert dataclasses.astuple(ours.last_balance) == dataclasses.astuple(ref.last_balance), k  # type: ignore[attr-defined]
+    names = ("intent_level", "applied_level", "tank_energy_j", "tank_min_j")
+    assert [getattr(ours, n) for n in names] == [getattr(ref, n) for n in names], k
+    np.testing.assert_array_equal(ours.damping_base, ref.damping_base)  # type: ignore[attr-defined]
+
+
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("case", range(len(CASES)))
 def test_the_scalar_law_equals_the_numpy_reference_to_the_bit(seed: int, case: int) -> None:
@@ -48,15 +59,8 @@ def test_the_scalar_law_equals_the_numpy_reference_to_the_bit(seed: int, case: i
         dt = 0.01 if rng.uniform() < 0.8 else float(rng.choice([0.005, 0.008, 0.012, 0.02]))
         twist = None if rng.uniform() < 0.2 else rng.normal(0.0, 0.5, 3)
         with_pose = rng.uniform() < 0.9
-        a = ours.step(adm_ours, wrench, wrench_obs, dt, pose if with_pose else None, twist, clearance)
-        b = ref.step(adm_ref, wrench, wrench_obs, dt, pose if with_pose else None, twist, clearance)
-        for field in dataclasses.fields(a):
-            np.testing.assert_array_equal(getattr(a, field.name), getattr(b, field.name),
-                                          err_msg=f"{field.name} at step {k}")
-        assert dataclasses.astuple(ours.last_balance) == dataclasses.astuple(ref.last_balance), k
-        assert (ours.intent_level, ours.applied_level, ours.tank_energy_j, ours.tank_min_j) == (
-            ref.intent_level, ref.applied_level, ref.tank_energy_j, ref.tank_min_j), k
-        np.testing.assert_array_equal(ours.damping_base, ref.damping_base)
+        inputs = (wrench, wrench_obs, dt, pose if with_pose else None, twist, clearance)
+        _assert_same_step(ours, ref, ours.step(adm_ours, *inputs), ref.step(adm_ref, *inputs), k)
         np.testing.assert_array_equal(adm_ours.state.twist_base, adm_ref.state.twist_base)
         np.testing.assert_array_equal(adm_ours.state.x_error, adm_ref.state.x_error)
         pose = pose + np.concatenate([rng.normal(0.0, 0.01, 2), rng.normal(0.0, 0.01, 1)])
@@ -117,15 +121,8 @@ def test_the_compiled_law_step_equals_the_python_glue_it_replaced_to_the_bit(
         dt = 0.005 if rng.uniform() < 0.8 else float(rng.choice([0.004, 0.008, 0.012, 0.02]))
         twist = None if rng.uniform() < 0.2 else rng.normal(0.0, 0.5, 3)
         with_pose = rng.uniform() < 0.9
-        a = ours.step(adm_ours, wrench, wrench_obs, dt, pose if with_pose else None, twist, clearance)
-        b = ref.step(adm_ref, wrench, wrench_obs, dt, pose if with_pose else None, twist, clearance)
-        for field in dataclasses.fields(a):
-            np.testing.assert_array_equal(getattr(a, field.name), getattr(b, field.name),
-                                          err_msg=f"{field.name} at step {k}")
-        assert dataclasses.astuple(ours.last_balance) == dataclasses.astuple(ref.last_balance), k
-        assert (ours.intent_level, ours.applied_level, ours.tank_energy_j, ours.tank_min_j) == (
-            ref.intent_level, ref.applied_level, ref.tank_energy_j, ref.tank_min_j), k
-        np.testing.assert_array_equal(ours.damping_base, ref.damping_base)
+        inputs = (wrench, wrench_obs, dt, pose if with_pose else None, twist, clearance)
+        _assert_same_step(ours, ref, ours.step(adm_ours, *inputs), ref.step(adm_ref, *inputs), k)
         np.testing.assert_array_equal(ours.light_actuator, ref.light_actuator)
         assert ours.on_rail == ref.on_rail
         np.testing.assert_array_equal(adm_ours.state.twist_base, adm_ref.state.twist_base)
