@@ -82,13 +82,14 @@ def test_the_compiled_cover_equals_the_reference_to_the_bit(seed: int, controlle
     assert masked > 0  # the partner's points were dropped in some cases
 
 
-def test_bodies_without_a_move_have_no_frame_and_the_largest_radius_is_the_first_of_equals(
+def test_bodies_without_a_move_have_no_frame_and_the_radius_is_the_largest(
     controller: Controller,
 ) -> None:
     sf = controller.safety_filter
     assert sf is not None
     hx, hy = sf.bodies[0].half_extents_m
-    # a body at the origin, unturned, is not moved; a second one as far out as the footprint ties
+    # a body at the origin, unturned, is not moved (its radius ties the footprint's); the second is
+    # moved and reaches farther
     sf.set_extra_bodies((BodyRectangle((hx, hy)), BodyRectangle((0.1, 0.1), (0.3, 0.4), 0.5)))
     table, frames, radius = reference_table(
         (hx, hy), sf.bodies[1:], sf.params.d_stop_m, sf.params.max_penetration_m)

@@ -300,9 +300,8 @@ def resum_kernel(state: FloatArray, window: FloatArray) -> None:  # pragma: no c
     total = 0.0
     weighted = 0.0
     for k in range(count):
-        total += window[(head + k) % cap, 0]
-    for k in range(count):
         i = (head + k) % cap
+        total += window[i, 0]
         weighted += window[i, 0] * window[i, 1]
     state[S_SUM_H] = total
     state[S_SUM_HL] = weighted
@@ -334,8 +333,7 @@ def smooth_kernel(state: FloatArray, window: FloatArray, law: FloatArray, lam: f
         for k in range(count):
             i = (head + k) % cap
             weighted += window[i, 0] * window[i, 1]
-        for k in range(count):
-            steps += window[(head + k) % cap, 0]
+            steps += window[i, 0]
         state[S_HEAD], state[S_COUNT] = head, count
         state[S_APPLIED] = weighted / steps
         return state[S_APPLIED]

@@ -482,13 +482,13 @@ class VariableAdmittance:
         """
         w0 = admittance.base_twist()  # (vx, vy, wz) of the virtual base before the step
         f_ext = np.asarray(wrench_ext, dtype=np.float64)
-        f_obs = np.asarray(wrench_obs, dtype=np.float64)
+        f_obs = obs = np.asarray(wrench_obs, dtype=np.float64)  # (the law reads F_obs without the rail)
         if pose_odom is not None:
             f_obs = f_obs + self.rail_wrench(f_ext, w0, np.asarray(pose_odom, dtype=np.float64))
         res = admittance.step(f_ext, f_obs, dt_s)
         h = res.dt_s
         v_law = w0 if twist_measured is None else np.asarray(twist_measured, dtype=np.float64)
-        ox, oy, oz = np.asarray(wrench_obs, dtype=np.float64)[:3].tolist()
+        ox, oy, oz = obs[:3].tolist()
         # one compiled call: the level (schedule, then the window's mean), the scaled base step on
         # the three axes (φ = exp(−h D/M), the drive's held input, the scale, the low band, the
         # tank's balance or the thesis step when the tank cannot pay) and the tank's new level
