@@ -51,7 +51,7 @@ def test_after_compile_kernels_the_node_warm_up_loads_every_kernel_from_the_cach
     counts = json.loads(_python("-c", _COUNT_MISSES))
     # the defaults' chain ran: direction proposal, safety filter, whole-body IK, display costmap (its
     # updater)
-    assert {"proposal_step", "gather_rows_in_frames", "arm_command", "serve"} <= set(
+    assert {"proposal_step", "filter_prepare", "filter_finish", "arm_command", "serve"} <= set(
         counts["kernels"]
     )
     assert counts["misses"] == {}

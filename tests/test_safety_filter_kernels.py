@@ -233,3 +233,43 @@ def test_the_qp_inputs_in_one_call_equal_the_numpy_glue_they_replaced() -> None:
                            *flt._hard_inputs(dt), flt._W, u_ref, flt._alpha * dt, flt._a * dt)
         for x, y in zip(got, expected, strict=True):
             np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_two_compiled_calls_equal_the_python_path_they_replace(seed: int) -> None:
+    # From a previous command, filter_checked runs filter_prepare, daqp and filter_finish
+    # (_filter_step_kernels); the Python path it replaced (_filter_in_python, still the path of the
+    # first cycle and of the cases the compiled calls leave to it) gives every field to the bit.
+    # The scenes put points in front of fast requests so that most calls are changed (mostly by the QP); some need a
+    # second re-choice or the least-violation QP, which the compiled calls hand back (None).
+    rng = np.random.default_rng(2000 + seed)
+    outcomes = {"untouched": 0, "changed": 0, "handed back": 0}
+    for scene in range(60):
+        params = SafetyParams(delay_s=float(rng.choice([0.0, 0.02, 0.05])),
+                              yaw_budget_fraction=float(rng.uniform(0.1, 0.9)),
+                              yaw_weight_m=float(rng.uniform(0.2, 1.0)))
+        filt = SafetyFilter(params, LimitsParams())
+        if rng.uniform() < 0.6:
+            a, _ = _bodies(rng)
+            filt.set_extra_bodies(a[:int(rng.integers(1, 3))])
+        centre = rng.uniform(-1.2, 1.2, 2)
+        pts = centre + rng.normal(scale=rng.uniform(0.01, 0.4), size=(int(rng.integers(1, 800)), 2))
+        if scene % 4 == 0:
+            boxes = [Box2D((rng.uniform(0.6, 2.0), rng.uniform(-1.0, 1.0)),
+                           (rng.uniform(0.02, 0.4), rng.uniform(0.02, 0.4))) for _ in range(4)]
+            pts = scan_points(np.zeros(3), boxes, beams=int(rng.choice([181, 1081])))
+        if rng.uniform() < 0.2:
+            pts = np.vstack([pts, [[np.nan, 1.0], [np.inf, 0.0]]])
+        pts = np.ascontiguousarray(pts, dtype=np.float64)
+        twist = np.array([rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2), rng.uniform(-2.0, 2.0)])
+        prev = twist * rng.uniform(0.0, 1.0) + rng.normal(scale=0.1, size=3)
+        dt = float(rng.choice([0.002, 0.01, 0.02, 0.05]))
+        compiled = filt._filter_from_prev(twist, pts, dt, prev)
+        python = filt._filter_in_python(twist, pts, dt, prev)
+        if compiled is None:
+            outcomes["handed back"] += 1
+            continue
+        outcomes["changed" if python.reduction > 0.0 else "untouched"] += 1
+        _assert_same_result(compiled, python)
+        assert compiled.twist_base is not compiled.twist_requested
+    assert outcomes["changed"] >= 10 and outcomes["untouched"] >= 3 and outcomes["handed back"] >= 1

@@ -55,6 +55,13 @@ from loadshare.safety._filter_kernels import (
     solve_inputs,
     verify_command,
 )
+from loadshare.safety._filter_step_kernels import (
+    N_CONSTS,
+    STAGE_PYTHON,
+    STAGE_QP,
+    filter_finish,
+    filter_prepare,
+)
 from loadshare.safety.backup import COARSE_SAMPLES, MAX_SAMPLES, MAX_STEPS
 from loadshare.safety.bounds import FACE_BONUS
 from loadshare.safety.limits import (
@@ -81,6 +88,8 @@ _NO_ROWS = np.zeros(0, dtype=np.intp)  # no obstacle row active
 _DECIMATION_CELL_M = 0.01  # [m] grid of the point decimation
 _DECIMATE_ABOVE = 64  # points: fewer are used as they are
 _ZERO3 = np.zeros(3)  # read only: the placeholder of an absent twist in the compiled calls
+_NO_MULTIPLIERS = np.zeros(0)  # read only: no QP solved
+_STATES: tuple[SafetyState, ...] = ("ok", "slowing", "stopped")  # filter_finish's state codes
 _STATE_CODES: dict[str, StatusCode] = {
     "ok": StatusCode.OK,
     "slowing": StatusCode.SLOWING_FOR_OBSTACLE,
@@ -197,6 +206,15 @@ class SafetyFilter:
         self._Winv = 1.0 / self._W
         self._W_floats = (1.0, 1.0, float(params.yaw_weight_m))
         self._b_speed = np.full(_POLYGON_SIDES, limits.base_speed_mps * _COS_POLY)
+        # the compiled calls' constants (_filter_step_kernels.C_* and I_*, in that order)
+        self._consts = np.array([
+            limits.base_speed_mps, limits.base_yaw_rate_radps, limits.base_accel_mps2,
+            limits.base_yaw_accel_radps2, params.delay_s, params.d_stop_m, self._a, self._alpha,
+            self._decel, params.yaw_budget_fraction, _COS_POLY, params.stop_speed_mps,
+            _DECIMATION_CELL_M, _VERIFY_FRACTION], dtype=np.float64)
+        assert self._consts.size == N_CONSTS
+        self._ints = np.array([_DECIMATE_ABOVE, MAX_STEPS, COARSE_SAMPLES, MAX_SAMPLES, _BISECTIONS],
+                              dtype=np.int64)
 
     def set_extra_bodies(self, extra_bodies: tuple[BodyRectangle, ...]) -> None:
         """Replace the rectangles kept clear besides the footprint (e.g. the board and the arm at
@@ -299,6 +317,41 @@ class SafetyFilter:
 
         if not all_finite(u_in):
             u_in = np.zeros(3) if prev is None else controlled_stop_twist(prev, dt_s, self.limits)
+        if prev is not None:  # every controller cycle but the first: two compiled calls
+            result = self._filter_from_prev(u_in, pts, float(dt_s), prev)
+            if result is not None:
+                return result
+        return self._filter_in_python(u_in, pts, dt_s, prev)
+
+    def _filter_from_prev(self, u_in: FloatArray, pts: FloatArray, dt_s: float,
+                          prev: FloatArray) -> SafetyResult | None:
+        """:meth:`_filter_in_python` of a finite ``u_in`` and ``prev`` in two compiled calls around
+        daqp (:mod:`~loadshare.safety._filter_step_kernels`), the same floats to the bit; None for
+        what those calls leave to it (a second re-choice of the bounds, the least-violation QP)."""
+        (u_ref, clearance, seen, index, state, A, b, stage, qp_rows, vec,
+         relaxed) = filter_prepare(u_in, prev, pts, self._frames, self._bodies_table, self._radius,
+                                   dt_s, self._consts, self._ints, FACE_BONUS, _POLY_NORMALS,
+                                   _POLY_ROWS, _HARD_ROWS, self._b_speed, self._W)
+        if stage == STAGE_PYTHON:
+            return None
+        solved, z, lam = False, _ZERO3, _NO_MULTIPLIERS
+        if stage == STAGE_QP:
+            n_all = qp_rows.shape[0]
+            solved, z, lam, _ = solve_prepared(vec[:3], qp_rows, vec[3:3 + n_all])
+            if not solved:
+                return None
+        done, u, feasible, n_active, verified, scale, reduction, code = filter_finish(
+            solved, z, lam, relaxed, u_ref, A, b, state, index, prev, seen, self._bodies_table,
+            self._radius, clearance, dt_s, self._consts, self._ints, FACE_BONUS, self._W)
+        if not done:
+            return None
+        return SafetyResult(u, u_ref, scale, reduction, clearance, _STATES[code], n_active,
+                            state.shape[1], feasible and verified)
+
+    def _filter_in_python(self, u_in: FloatArray, pts: FloatArray, dt_s: float,
+                          prev: FloatArray | None) -> SafetyResult:
+        """:meth:`filter_checked` with a finite ``u_in``, step by step: the path of the first
+        cycle (no ``prev``) and of what :meth:`_filter_from_prev` leaves to it."""
         if prev is None:
             u_ref = base_speed_scale(u_in, self.limits) * u_in
             influence = self.influence_distance_m(dt_s)
