@@ -7,7 +7,7 @@ whatever else the (shared) machine is doing, so compare ratios measured in the s
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -59,7 +59,9 @@ def bench_control_step(n: int = 2000, n_paced: int = 200) -> dict[str, float]:
 
     With the default parameters (field model, safety filter on), and the thesis' chain alone
     (thesis obstacle model, filter off: ``control_step_no_safety_us_*``, issue 2's figure). The
-    steps run back to back. Three more figures of the defaults say what a real loop pays:
+    steps run back to back, the two controllers in turn, 20 steps each
+    (:func:`_interleaved_step_samples`), so that their ratio ``control_step_over_thesis_*`` is
+    measured over the same seconds. Three more figures of the defaults say what a real loop pays:
 
     - ``*_paced_*``: a 9 ms sleep before each step, as a 100 Hz loop idles between its cycles
       (the figure that predicts a 100 Hz node's cycle);
@@ -75,8 +77,7 @@ def bench_control_step(n: int = 2000, n_paced: int = 200) -> dict[str, float]:
     thesis = ControllerParams(
         obstacle=ObstacleParams(model="thesis"), safety=SafetyParams(enabled=False)
     )
-    full = _control_step_samples(n, default)
-    bare = _control_step_samples(n, thesis)
+    full, bare = _interleaved_step_samples(n, (default, thesis))
     full_paced = _control_step_samples(n_paced, default, pause_s=0.009)
     bare_paced = _control_step_samples(n_paced, thesis, pause_s=0.009)
     full_spin = _control_step_samples(n_paced, default, pause_s=0.009, spin=True)
@@ -149,32 +150,65 @@ def _reference_loop_p50_us(n: int) -> dict[str, float]:
     return {mode: _percentiles_us(values)[0] for mode, values in samples.items()}
 
 
+class _StepLoop:
+    """One controller stepped on the bench scene, its step times collected (no scan in a timed step;
+    a fresh scan every 0.1 s, off the clock)."""
+
+    def __init__(self, params: ControllerParams) -> None:
+        self.controller, self.bench = _bench_scene(params)
+        self.controller.step(self.bench.inputs(with_scan=True), 0.01)
+        self._t_scan_s = self.bench.t_s
+        self.samples: list[float] = []
+
+    def run(self, n: int, pause_s: float = 0.0, spin: bool = False,
+            buffer: np.ndarray | None = None) -> None:
+        """``n`` timed steps, each after a pause of ``pause_s`` (a sleep, or a busy wait with
+        ``spin``) or with the caches evicted first (``buffer``)."""
+        controller, bench = self.controller, self.bench
+        for _ in range(n):
+            inputs = bench.inputs(with_scan=False)
+            if pause_s > 0.0:
+                _pause(pause_s, spin)
+            if buffer is not None:
+                _evict_caches(buffer)
+            t0 = time.perf_counter()
+            cmd = controller.step(inputs, 0.01)
+            self.samples.append(time.perf_counter() - t0)
+            bench.apply(cmd.twist_base, cmd.joint_velocities_radps, 0.01)
+            if bench.t_s - self._t_scan_s > 0.1:  # keep the scan fresh, off the clock
+                controller.step(bench.inputs(with_scan=True), 0.0)
+                self._t_scan_s = bench.t_s
+
+
 def _control_step_samples(
     n: int, params: ControllerParams, pause_s: float = 0.0, spin: bool = False,
     evict: bool = False,
 ) -> tuple[float, float]:
     """Median and p99 [µs] of ``n`` steps: back to back, after a pause of ``pause_s`` (a sleep,
     or a busy wait with ``spin``), or after the caches were evicted (``evict``)."""
-    buffer = np.ones(_EVICT_BYTES // 8) if evict else None
-    controller, bench = _bench_scene(params)
-    controller.step(bench.inputs(with_scan=True), 0.01)
-    t_scan_s = bench.t_s
-    samples = []
-    for _ in range(n):
-        inputs = bench.inputs(with_scan=False)
-        if pause_s > 0.0:
-            _pause(pause_s, spin)
-        if buffer is not None:
-            _evict_caches(buffer)
-        t0 = time.perf_counter()
-        cmd = controller.step(inputs, 0.01)
-        samples.append(time.perf_counter() - t0)
-        bench.apply(cmd.twist_base, cmd.joint_velocities_radps, 0.01)
-        if bench.t_s - t_scan_s > 0.1:  # keep the scan fresh, off the clock
-            controller.step(bench.inputs(with_scan=True), 0.0)
-            t_scan_s = bench.t_s
-    controller.close()
-    return _percentiles_us(samples)
+    loop = _StepLoop(params)
+    try:
+        loop.run(n, pause_s, spin, np.ones(_EVICT_BYTES // 8) if evict else None)
+    finally:
+        loop.controller.close()
+    return _percentiles_us(loop.samples)
+
+
+def _interleaved_step_samples(n: int, params: Sequence[ControllerParams],
+                              block: int = 20) -> list[tuple[float, float]]:
+    """Median and p99 [µs] of ``n`` back-to-back steps of each parameter set, the controllers
+    stepped in turn, ``block`` steps each: a shared VM whose speed drifts over seconds (this one
+    swings by 2× within minutes) slows them alike, so the ratio of their figures holds. (Run one
+    after the other, the same code gave ratios from 1.2 to 3.0 on one afternoon.)"""
+    loops = [_StepLoop(p) for p in params]
+    try:
+        for _ in range(max(1, n // block)):
+            for loop in loops:
+                loop.run(block)
+    finally:
+        for loop in loops:
+            loop.controller.close()
+    return [_percentiles_us(loop.samples) for loop in loops]
 
 
 def bench_costmap_update(n: int = 500) -> dict[str, float]:
