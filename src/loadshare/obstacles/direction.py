@@ -179,14 +179,45 @@ class DirectionProposal:
         if not math.isfinite(x + y + yaw + float(wrench.sum())) and not (
                 np.all(np.isfinite(pose)) and np.all(np.isfinite(wrench))):
             raise InputError("pose_odom (3,) and wrench_ext_base (6,): must be finite")
+        fx, fy, ahead, angle, t_left, t_right = self._proposal(
+            x, y, yaw, w0, w1, dt_s,
+            np.ascontiguousarray(np.asarray(points_odom, dtype=np.float64).reshape(-1, 2)),
+            board_pose_base)
+        state = self._state
+        engaged = bool(state[S_ENGAGED])
+        return DirectionResult(wrench_tangential=np.array([fx, fy, 0.0]),
+                               side=int(state[S_SIDE]) if engaged else 0,
+                               blocked=bool(state[S_BLOCKED]), engaged=engaged,
+                               face_angle_rad=angle, obstacle_ahead_m=ahead,
+                               shift_left_m=t_left, shift_right_m=t_right)
+
+    def update_checked(self, pose_odom: FloatArray, wrench_ext_base: FloatArray,
+                       points_odom: FloatArray, dt_s: float,
+                       board_pose_base: FloatArray | None) -> tuple[float, float, bool]:
+        """:meth:`update`'s tangential push (fx, fy) and whether the pull is blocked, for a finite
+        float64 (3,) pose, a finite (6,) wrench, C-contiguous float64 (N, 2) points and a board
+        pose (or None), without the diagnostics (the controller's hot path). Anything not finite
+        goes through :meth:`update`'s checks (and raises there, as it always did)."""
+        x, y, yaw = pose_odom.tolist()
+        if not math.isfinite(x + y + yaw + float(wrench_ext_base.sum())):
+            d = self.update(pose_odom, wrench_ext_base, points_odom, dt_s, board_pose_base)
+            return float(d.wrench_tangential[0]), float(d.wrench_tangential[1]), d.blocked
+        fx, fy, _, _, _, _ = self._proposal(x, y, yaw, float(wrench_ext_base[0]),
+                                            float(wrench_ext_base[1]), dt_s, points_odom,
+                                            board_pose_base)
+        return fx, fy, bool(self._state[S_BLOCKED])
+
+    def _proposal(self, x: float, y: float, yaw: float, w0: float, w1: float, dt_s: float,
+                  pts: FloatArray, board_pose_base: ArrayLike | None
+                  ) -> tuple[float, float, float, float, float, float]:
+        """One step on checked inputs: (fx, fy, obstacle ahead, face angle, shifts left and
+        right); the state advances."""
         p = self.params
         with_board = p.include_board and board_pose_base is not None
         bx = by = byaw = 0.0
         if with_board:
             bx, by, byaw = (float(v) for v in np.asarray(board_pose_base, dtype=np.float64)[:3])
         dt = min(max(float(dt_s), 0.0), 0.1) if math.isfinite(dt_s) else 0.0
-        pts = np.ascontiguousarray(np.asarray(points_odom, dtype=np.float64).reshape(-1, 2))
-        state = self._state
         # One compiled call (_direction_kernels.proposal_step): the pull direction and the speed
         # along it (the module docstring's step 1), the geometry ahead (the box of the base and
         # the board in the pull frame; points ahead within the box's lane block; the face is the
@@ -196,14 +227,8 @@ class DirectionProposal:
         # tangential force (steps 2-4). Within _ALIGN_TOLERANCE_RAD of an axis of the pull the box
         # of the aligned robot is used: the robot straightens as it follows, and a few degrees of
         # yaw must not make a passage look closed (the field handles the fine alignment).
-        fx, fy, ahead, angle, t_left, t_right = proposal_step(
-            state, self._law, x, y, yaw, w0, w1, dt, p.direction_enabled, pts, self._corners_base,
-            self._board_local, with_board, bx, by, byaw, _FRONT_TOLERANCE_M, self._block_reach_m,
-            _FACE_DEPTH_M, p.lookahead_m, self._release_slope, _ALIGN_TOLERANCE_RAD,
-            _FACE_SPAN_M, p.max_shift_m, p.gap_margin_m)
-        engaged = bool(state[S_ENGAGED])
-        return DirectionResult(wrench_tangential=np.array([fx, fy, 0.0]),
-                               side=int(state[S_SIDE]) if engaged else 0,
-                               blocked=bool(state[S_BLOCKED]), engaged=engaged,
-                               face_angle_rad=angle, obstacle_ahead_m=ahead,
-                               shift_left_m=t_left, shift_right_m=t_right)
+        return proposal_step(
+            self._state, self._law, x, y, yaw, w0, w1, dt, p.direction_enabled, pts,
+            self._corners_base, self._board_local, with_board, bx, by, byaw, _FRONT_TOLERANCE_M,
+            self._block_reach_m, _FACE_DEPTH_M, p.lookahead_m, self._release_slope,
+            _ALIGN_TOLERANCE_RAD, _FACE_SPAN_M, p.max_shift_m, p.gap_margin_m)

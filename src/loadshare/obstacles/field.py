@@ -241,6 +241,32 @@ class ObstacleField:
         """
         pose = _pose3("pose_odom", pose_odom)
         bp = None if board_pose_base is None else _pose3("board_pose_base", board_pose_base)
+        output, raw, u, grad, clear_base, clear_board, n = self._filtered_step(pose, dt_s, bp)
+        return FieldResult(wrench_obs=np.array(output), wrench_raw=np.array(raw),
+                           clearance_m=min(clear_base, clear_board), clearance_base_m=clear_base,
+                           clearance_board_m=clear_board, potential_j=u, gradient_odom=grad,
+                           n_points=n)
+
+    def query_checked(self, pose_odom: FloatArray, dt_s: float,
+                      board_pose_base: FloatArray | None) -> tuple[list[float], float]:
+        """:meth:`query`'s filtered wrench (fx, fy, tau_z) and clearance for a float64 (3,)
+        ``pose_odom`` and ``board_pose_base`` (or None), without the diagnostics
+        (the controller's hot path: its odometry is checked, the board pose is kinematics). A
+        pose that is not finite goes through :meth:`query`'s checks (and raises there)."""
+        total = float(pose_odom[0]) + float(pose_odom[1]) + float(pose_odom[2])
+        if board_pose_base is not None:
+            total += float(board_pose_base[0]) + float(board_pose_base[1]) + float(board_pose_base[2])
+        if not math.isfinite(total):
+            f = self.query(pose_odom, dt_s, board_pose_base)
+            return f.wrench_obs.tolist(), f.clearance_m
+        output, _, _, _, clear_base, clear_board, _ = self._filtered_step(
+            pose_odom, dt_s, board_pose_base)
+        return list(output), min(clear_base, clear_board)
+
+    def _filtered_step(self, pose: FloatArray, dt_s: float, bp: FloatArray | None
+                       ) -> tuple[list[float], list[float], float, FloatArray, float, float, int]:
+        """One query on checked inputs: (filtered wrench, raw wrench, U, its gradient, the
+        clearances of base and board, the pairs used); the filter state advances."""
         u, grad, clear_base, clear_board, n = self._evaluate(pose, bp)
         c, s = math.cos(pose[2]), math.sin(pose[2])
         g0, g1, g2 = grad.tolist()
@@ -254,7 +280,4 @@ class ObstacleField:
             filtered[i] = filtered[i] + alpha * (raw[i] - filtered[i])
             step = rates[i] * dt if rates[i] > 0.0 else math.inf
             output[i] = output[i] + min(max(filtered[i] - output[i], -step), step)
-        return FieldResult(wrench_obs=np.array(output), wrench_raw=np.array(raw),
-                           clearance_m=min(clear_base, clear_board), clearance_base_m=clear_base,
-                           clearance_board_m=clear_board, potential_j=u, gradient_odom=grad,
-                           n_points=n)
+        return output, raw, u, grad, clear_base, clear_board, n

@@ -118,14 +118,19 @@ class FieldObstacleModel:
         self, pose_odom: FloatArray, wrench_ext: FloatArray, dt_s: float, board_pose_base: FloatArray | None
     ) -> FieldStep:
         """F_obs of one control step (thesis (6.3) rows x, y, rz)."""
-        f = self.field.query(pose_odom, dt_s, board_pose_base)
-        wrench = f.wrench_obs
+        # the field's and the proposal's hot paths: the same floats as query() and update(),
+        # without their diagnostics (a pose or wrench that is not finite still raises there)
+        pose_odom = np.asarray(pose_odom, dtype=np.float64)
+        if board_pose_base is not None:
+            board_pose_base = np.asarray(board_pose_base, dtype=np.float64)
+        w, clearance = self.field.query_checked(pose_odom, dt_s, board_pose_base)
         blocked = False
         if self.params.direction_enabled:
-            d = self.direction.update(pose_odom, wrench_ext, self._points_odom, dt_s, board_pose_base)
-            wrench = wrench + d.wrench_tangential
-            blocked = bool(d.blocked)
-        return FieldStep(wrench_obs=wrench, blocked=blocked, clearance_m=float(f.clearance_m))
+            fx, fy, blocked = self.direction.update_checked(
+                pose_odom, np.asarray(wrench_ext, dtype=np.float64), self._points_odom, dt_s,
+                board_pose_base)
+            w = [w[0] + fx, w[1] + fy, w[2] + 0.0]  # (numpy's sum of the two arrays, element-wise)
+        return FieldStep(wrench_obs=np.array(w), blocked=blocked, clearance_m=float(clearance))
 
     def speed_cap_mps(self, pose_odom: FloatArray, twist_base: FloatArray, t_s: float, max_speed_mps: float) -> float:
         """Planar speed cap for moving toward never-seen space [m/s]."""
