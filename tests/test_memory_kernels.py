@@ -151,3 +151,20 @@ def test_the_turning_sweep_equals_its_numpy_form() -> None:
             assert memory.unknown_fraction_turning(pose, w, t, never) == expected
             checked += 0.0 < expected < 1.0
     assert checked > 10  # shares strictly between 0 and 1 were compared
+
+
+@pytest.mark.parametrize("half_window", [1, 4, 9])
+def test_the_sliding_window_smoothing_equals_the_numpy_reference_with_many_ties(half_window: int) -> None:
+    # The compiled smoothing keeps the window sorted as it slides (session 14); ranges on a 5 cm
+    # grid make most windows hold equal values, which must leave in the order they came.
+    rng = np.random.default_rng(40 + half_window)
+    for _ in range(30):
+        n = int(rng.integers(1, 1100))
+        r = np.round(rng.uniform(0.05, 3.0, n), 1) + np.repeat(rng.choice([0.0, 0.05], n // 7 + 1), 7)[:n]
+        r[rng.uniform(size=n) < 0.05] = np.inf
+        r[rng.uniform(size=n) < 0.02] = np.nan
+        valid = np.isfinite(r) & (rng.uniform(size=n) > 0.1)
+        edge = float(rng.choice([0.0, 0.05, 0.12]))
+        ours = smooth_ranges(r, valid, half_window, edge)
+        np.testing.assert_array_equal(ours, reference_smooth_ranges(r, valid, half_window, edge))
+        assert np.sum(ours[valid] != r[valid]) > 0 or n < 3 or edge == 0.0  # it smoothed something

@@ -186,3 +186,32 @@ def test_compiled_scan_fusion_equals_the_numpy_reference_it_replaced() -> None:
         np.testing.assert_array_equal(ours.fuse(scan, lp).ranges_m, ref.fuse(scan, lp).ranges_m)
         np.testing.assert_array_equal(ours._points_odom, ref._points_odom)
         lp = lp + np.array([0.01, rng.normal(0.0, 0.002), rng.normal(0.0, 0.01)])
+
+
+@pytest.mark.parametrize("half_window", [0, 4])
+def test_compiled_novel_scan_points_equal_the_numpy_reference_they_replaced(half_window: int) -> None:
+    # One compiled call (session 14) instead of the numpy glue around the smoothing and the
+    # expected ranges: the same points to the bit, scans with no return, NaN and out-of-range
+    # beams, memories empty, sparse or dense, the laser anywhere.
+    from reference.scan_points import novel_scan_points as reference
+
+    rng = np.random.default_rng(13 + half_window)
+    found = 0
+    for k in range(60):
+        n = int(rng.choice([1, 2, 181, 1081]))
+        r = 0.3 + 3.0 * np.abs(np.sin(np.linspace(0.0, 6.0, n) + rng.uniform(0, 6))) + rng.normal(0, 0.03, n)
+        r[rng.uniform(size=n) < 0.05] = np.inf
+        r[rng.uniform(size=n) < 0.02] = np.nan
+        r[rng.uniform(size=n) < 0.02] = 0.01  # below range_min
+        if k % 10 == 0:
+            r[:] = np.inf  # nothing valid
+        inc = 1.5 * math.pi / max(n - 1, 1)
+        scan = ScanInput(ranges_m=r, angle_min_rad=-0.75 * math.pi, angle_increment_rad=inc,
+                         range_min_m=0.05, range_max_m=10.0, stamp_s=0.0)
+        pose = np.array([rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-math.pi, math.pi)])
+        known = pose[:2] + rng.uniform(-3.0, 3.0, (int(rng.choice([0, 5, 300, 2000])), 2))
+        ours = novel_scan_points(scan, pose, known, half_window, 0.12, 0.03)
+        np.testing.assert_array_equal(ours, reference(scan, pose, known, half_window, 0.12, 0.03))
+        assert ours.shape[1] == 2 and ours.dtype == np.float64
+        found += ours.shape[0]
+    assert found > 1000  # the scenes had novel beams

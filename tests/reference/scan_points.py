@@ -1,5 +1,6 @@
 """Reference: :func:`loadshare.safety.scan_points.expected_ranges` and :class:`ScanFusion` as they were
-before their compiled loops (issue 16): numpy, with the old per-interval painting loop. Kept to check
+before their compiled loops (issue 16): numpy, with the old per-interval painting loop; and
+:func:`novel_scan_points` as it was before it became one compiled call (session 14). Kept to check
 the compiled ones against them.
 """
 
@@ -145,3 +146,30 @@ class ScanFusion:
             w = np.where(gap > 0.0, (angles - b[j0]) / gap, 0.0)
         predicted[same] = (r[j0] + w * (r[j1] - r[j0]))[same]
         return predicted
+
+
+def novel_scan_points(
+    scan: ScanInput,
+    pose_laser_odom: FloatArray,
+    known_points_odom: FloatArray,
+    half_window: int,
+    edge_m: float,
+    margin_m: float,
+) -> FloatArray:
+    """The smoothed hits of a scan that the memory does not explain (odom) [m], in numpy."""
+    r = np.asarray(scan.ranges_m, dtype=np.float64).ravel()
+    with np.errstate(invalid="ignore"):
+        valid = np.isfinite(r) & (r >= scan.range_min_m) & (r < scan.range_max_m)
+    if not valid.any():
+        return np.zeros((0, 2))
+    rs = smooth_ranges(r, valid, half_window, edge_m)
+    expected = expected_ranges(
+        r.size, float(scan.angle_min_rad), float(scan.angle_increment_rad), pose_laser_odom,
+        known_points_odom,
+    )
+    novel = valid & (rs < expected - margin_m)
+    k = np.flatnonzero(novel)
+    a = scan.angle_min_rad + scan.angle_increment_rad * k + pose_laser_odom[2]
+    return np.column_stack(
+        [pose_laser_odom[0] + rs[k] * np.cos(a), pose_laser_odom[1] + rs[k] * np.sin(a)]
+    )

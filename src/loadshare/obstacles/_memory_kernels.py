@@ -112,29 +112,55 @@ def _pairwise_sum(a: FloatArray, n: int) -> float:  # pragma: no cover (compiled
     return res
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _insert_sorted(win: FloatArray, count: int, v: float) -> None:  # pragma: no cover (compiled)
+    """Insert ``v`` into the sorted ``win[:count]``, after the values equal to it."""
+    q = count
+    while q > 0 and win[q - 1] > v:
+        win[q] = win[q - 1]
+        q -= 1
+    win[q] = v
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def smooth_ranges_kernel(r: FloatArray, valid: NDArray[np.bool_], half_window: int,
                          edge_m: float) -> FloatArray:  # pragma: no cover (compiled)
-    """:func:`loadshare.obstacles.memory.smooth_ranges` for ``half_window`` ≥ 1 (windows ≤ 128)."""
+    """:func:`loadshare.obstacles.memory.smooth_ranges` for ``half_window`` ≥ 1 (windows ≤ 128).
+
+    The window's valid finite ranges are kept sorted as the window slides (session 14: the beam
+    leaving is removed, the one entering inserted, instead of sorting every window anew). Equal
+    values stay in the order of their beams, as the insertion sort of each window had them, so the
+    leaving beam is the first of its equals and the sorted window is the same array; its median and
+    the mean of the ranges within ``edge_m`` of it are then computed as before (the row summed as
+    numpy sums a row: the window, zeros for the others).
+    """
     n = r.size
     w = 2 * half_window + 1
     out = r.copy()
     win = np.empty(w)
     row = np.empty(w)
+    count = 0
+    for j in range(min(half_window + 1, n)):  # beam 0's window: beams 0 … half_window
+        if valid[j] and math.isfinite(r[j]):
+            _insert_sorted(win, count, r[j])
+            count += 1
     for i in range(n):
+        if i > 0:
+            j_out = i - half_window - 1
+            if j_out >= 0 and valid[j_out] and math.isfinite(r[j_out]):
+                v = r[j_out]
+                q = 0
+                while win[q] < v:  # the first of the values equal to v is beam j_out's
+                    q += 1
+                for t in range(q, count - 1):
+                    win[t] = win[t + 1]
+                count -= 1
+            j_in = i + half_window
+            if j_in < n and valid[j_in] and math.isfinite(r[j_in]):
+                _insert_sorted(win, count, r[j_in])
+                count += 1
         if not valid[i]:
             continue
-        # the window's valid finite ranges, sorted (the others sort last and count as 0 in the sum)
-        count = 0
-        for j in range(i - half_window, i + half_window + 1):
-            if 0 <= j < n and valid[j] and math.isfinite(r[j]):
-                v = r[j]
-                q = count
-                while q > 0 and win[q - 1] > v:
-                    win[q] = win[q - 1]
-                    q -= 1
-                win[q] = v
-                count += 1
         median = win[max(count - 1, 0) // 2]
         n_ok = 0
         for q in range(w):

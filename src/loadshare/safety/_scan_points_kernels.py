@@ -7,6 +7,8 @@ import math
 import numba
 import numpy as np
 
+from loadshare.obstacles._memory_kernels import smooth_ranges_kernel
+
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def paint_expected(expected: np.ndarray, known: np.ndarray, lx: float, ly: float, lyaw: float,
@@ -84,3 +86,58 @@ def fuse_ranges(r: np.ndarray, valid: np.ndarray, rs: np.ndarray, angles: np.nda
             points[k, 1] = ly + out[q] * math.sin(a)
             k += 1
     return out, points
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def novel_points(r: np.ndarray, range_min: float, range_max: float, half_window: int,
+                 edge_m: float, angle_min: float, angle_inc: float, lx: float, ly: float,
+                 lyaw: float, known: np.ndarray, cell_reach: float, max_spread: int,
+                 margin_m: float) -> np.ndarray:  # pragma: no cover
+    """``novel_scan_points`` in one call: the valid beams (finite, within [range_min, range_max)),
+    their ranges smoothed (``half_window`` > 0), the memory's range along each beam
+    (:func:`paint_expected`), and the points in odom of the beams shorter than it by more than
+    ``margin_m``; the floats of the numpy code it replaced (``tests/reference/scan_points.py``)."""
+    n = r.size
+    valid = np.empty(n, dtype=np.bool_)
+    any_valid = False
+    for i in range(n):
+        valid[i] = math.isfinite(r[i]) and r[i] >= range_min and r[i] < range_max
+        any_valid = any_valid or valid[i]
+    if not any_valid:
+        return np.zeros((0, 2))
+    rs = smooth_ranges_kernel(r, valid, half_window, edge_m) if half_window > 0 else r
+    expected = np.full(n, np.inf)
+    if known.shape[0] > 0:
+        paint_expected(expected, known, lx, ly, lyaw, angle_min, angle_inc, cell_reach, max_spread)
+    k = 0
+    for i in range(n):
+        if valid[i] and rs[i] < expected[i] - margin_m:
+            k += 1
+    out = np.empty((k, 2))
+    q = 0
+    for i in range(n):
+        if valid[i] and rs[i] < expected[i] - margin_m:
+            a = angle_min + angle_inc * i + lyaw
+            out[q, 0] = lx + rs[i] * math.cos(a)
+            out[q, 1] = ly + rs[i] * math.sin(a)
+            q += 1
+    return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def fuse_scan(r: np.ndarray, range_min: float, range_max: float, half_window: int, edge_m: float,
+              angle_min: float, angle_inc: float, prev_points: np.ndarray, lx: float, ly: float,
+              lyaw: float, gate_m: float, alpha: float, alpha_close: float
+              ) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+    """``ScanFusion.fuse`` in one call: the valid beams, their smoothed ranges, the beam angles and
+    :func:`fuse_ranges`; the floats of the numpy glue it replaced (``tests/reference/scan_points.py``)."""
+    n = r.size
+    valid = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        valid[i] = math.isfinite(r[i]) and r[i] >= range_min and r[i] < range_max
+    rs = smooth_ranges_kernel(r, valid, half_window, edge_m) if half_window > 0 else r.copy()
+    angles = np.empty(n)
+    for i in range(n):
+        angles[i] = angle_min + angle_inc * i
+    return fuse_ranges(r, valid, rs, angles, prev_points, lx, ly, lyaw, abs(angle_inc), edge_m,
+                       gate_m, alpha, alpha_close)

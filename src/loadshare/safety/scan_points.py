@@ -30,8 +30,7 @@ import dataclasses
 import numpy as np
 
 from loadshare.io_types import FloatArray, ScanInput
-from loadshare.obstacles.memory import smooth_ranges
-from loadshare.safety._scan_points_kernels import fuse_ranges, paint_expected
+from loadshare.safety._scan_points_kernels import fuse_scan, novel_points, paint_expected
 
 _CELL_REACH_M = 0.04  # [m] a remembered point stands for its 5 cm cell: about half its diagonal
 _MAX_SPREAD_BEAMS = 64  # [beams] cap of the angular spread of one remembered point
@@ -88,23 +87,15 @@ def novel_scan_points(
     Returns:
         (K, 2) points in odom [m].
     """
-    r = np.asarray(scan.ranges_m, dtype=np.float64).ravel()
-    with np.errstate(invalid="ignore"):
-        valid = np.isfinite(r) & (r >= scan.range_min_m) & (r < scan.range_max_m)
-    if not valid.any():
-        return np.zeros((0, 2))
-    rs = smooth_ranges(r, valid, half_window, edge_m)
-    expected = expected_ranges(
-        r.size, float(scan.angle_min_rad), float(scan.angle_increment_rad), pose_laser_odom,
-        known_points_odom,
-    )
-    novel = valid & (rs < expected - margin_m)
-    k = np.flatnonzero(novel)
-    a = scan.angle_min_rad + scan.angle_increment_rad * k + pose_laser_odom[2]
-    return np.column_stack(
-        [pose_laser_odom[0] + rs[k] * np.cos(a), pose_laser_odom[1] + rs[k] * np.sin(a)]
-    )
-
+    # one compiled call: the valid beams, their smoothed ranges, the memory's range along each beam
+    # (expected_ranges) and the points of the beams shorter than it by more than margin_m
+    return novel_points(
+        np.ascontiguousarray(np.asarray(scan.ranges_m, dtype=np.float64).ravel()),
+        float(scan.range_min_m), float(scan.range_max_m), int(half_window), float(edge_m),
+        float(scan.angle_min_rad), float(scan.angle_increment_rad), float(pose_laser_odom[0]),
+        float(pose_laser_odom[1]), float(pose_laser_odom[2]),
+        np.ascontiguousarray(known_points_odom, dtype=np.float64).reshape(-1, 2), _CELL_REACH_M,
+        _MAX_SPREAD_BEAMS, float(margin_m))
 
 
 class ScanFusion:
@@ -149,17 +140,15 @@ class ScanFusion:
 
     def fuse(self, scan: ScanInput, pose_laser_odom: FloatArray) -> ScanInput:
         """The scan with its valid ranges replaced by the fused ones (others unchanged)."""
-        r = np.asarray(scan.ranges_m, dtype=np.float64).ravel()
-        with np.errstate(invalid="ignore"):
-            valid = np.isfinite(r) & (r >= scan.range_min_m) & (r < scan.range_max_m)
-        rs = smooth_ranges(r, valid, self.half_window, self.edge_m)
-        angles = scan.angle_min_rad + scan.angle_increment_rad * np.arange(r.size)
-        # A compiled loop: the previous fused points seen from the new laser pose, sorted by
-        # bearing, interpolated between neighbours of one surface (a few beams apart, within
-        # edge_m in range) to the predicted range of each beam; then the gated update.
-        out, self._points_odom = fuse_ranges(
-            r, valid, rs, np.asarray(angles, dtype=np.float64), self._points_odom,
-            float(pose_laser_odom[0]), float(pose_laser_odom[1]), float(pose_laser_odom[2]),
-            float(abs(scan.angle_increment_rad)), float(self.edge_m), float(self.gate_m),
-            float(self.alpha), float(self.alpha_close))
+        # A compiled call: the valid beams, their smoothed ranges and angles; the previous fused
+        # points seen from the new laser pose, sorted by bearing, interpolated between neighbours
+        # of one surface (a few beams apart, within edge_m in range) to the predicted range of
+        # each beam; then the gated update.
+        out, self._points_odom = fuse_scan(
+            np.ascontiguousarray(np.asarray(scan.ranges_m, dtype=np.float64).ravel()),
+            float(scan.range_min_m), float(scan.range_max_m), int(self.half_window),
+            float(self.edge_m), float(scan.angle_min_rad), float(scan.angle_increment_rad),
+            self._points_odom, float(pose_laser_odom[0]), float(pose_laser_odom[1]),
+            float(pose_laser_odom[2]), float(self.gate_m), float(self.alpha),
+            float(self.alpha_close))
         return dataclasses.replace(scan, ranges_m=out)
