@@ -175,6 +175,19 @@ def smooth_ranges_kernel(r: FloatArray, valid: NDArray[np.bool_], half_window: i
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def valid_and_smoothed(r: FloatArray, range_min: float, range_max: float, half_window: int,
+                       edge_m: float) -> tuple[NDArray[np.bool_], FloatArray]:  # pragma: no cover
+    """Which beams are measurements (finite, within [range_min, range_max)) and the ranges
+    smoothed across them (:func:`smooth_ranges_kernel`; a copy with ``half_window`` ≤ 0)."""
+    n = r.size
+    valid = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        valid[i] = math.isfinite(r[i]) and r[i] >= range_min and r[i] < range_max
+    rs = smooth_ranges_kernel(r, valid, half_window, edge_m) if half_window > 0 else r.copy()
+    return valid, rs
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def mark_seen(t_seen: FloatArray, disc: NDArray[np.int64], base_i: int, base_j: int,
               origin: NDArray[np.int64], res: float, lx: float, ly: float, lyaw: float,
               vis: FloatArray, angle_min: float, angle_inc: float, known_range: float,
@@ -302,10 +315,7 @@ def scan_visibility_and_hits(r: FloatArray, range_min: float, range_max: float, 
     the hits within ``mark_range`` in ``odom`` (K, 2), from the LIDAR's pose (lx, ly, lyaw).
     """
     n = r.size
-    valid = np.empty(n, dtype=np.bool_)
-    for i in range(n):
-        valid[i] = math.isfinite(r[i]) and r[i] >= range_min and r[i] < range_max
-    rs = smooth_ranges_kernel(r, valid, half_window, edge_m) if half_window > 0 else r.copy()
+    valid, rs = valid_and_smoothed(r, range_min, range_max, half_window, edge_m)
     vis = np.empty(n)
     n_hit = 0
     for i in range(n):

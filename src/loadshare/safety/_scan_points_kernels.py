@@ -7,7 +7,7 @@ import math
 import numba
 import numpy as np
 
-from loadshare.obstacles._memory_kernels import smooth_ranges_kernel
+from loadshare.obstacles._memory_kernels import valid_and_smoothed
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -98,14 +98,9 @@ def novel_points(r: np.ndarray, range_min: float, range_max: float, half_window:
     (:func:`paint_expected`), and the points in odom of the beams shorter than it by more than
     ``margin_m``; the floats of the numpy code it replaced (``tests/reference/scan_points.py``)."""
     n = r.size
-    valid = np.empty(n, dtype=np.bool_)
-    any_valid = False
-    for i in range(n):
-        valid[i] = math.isfinite(r[i]) and r[i] >= range_min and r[i] < range_max
-        any_valid = any_valid or valid[i]
-    if not any_valid:
+    valid, rs = valid_and_smoothed(r, range_min, range_max, half_window, edge_m)
+    if not valid.any():
         return np.zeros((0, 2))
-    rs = smooth_ranges_kernel(r, valid, half_window, edge_m) if half_window > 0 else r
     expected = np.full(n, np.inf)
     if known.shape[0] > 0:
         paint_expected(expected, known, lx, ly, lyaw, angle_min, angle_inc, cell_reach, max_spread)
@@ -132,10 +127,7 @@ def fuse_scan(r: np.ndarray, range_min: float, range_max: float, half_window: in
     """``ScanFusion.fuse`` in one call: the valid beams, their smoothed ranges, the beam angles and
     :func:`fuse_ranges`; the floats of the numpy glue it replaced (``tests/reference/scan_points.py``)."""
     n = r.size
-    valid = np.empty(n, dtype=np.bool_)
-    for i in range(n):
-        valid[i] = math.isfinite(r[i]) and r[i] >= range_min and r[i] < range_max
-    rs = smooth_ranges_kernel(r, valid, half_window, edge_m) if half_window > 0 else r.copy()
+    valid, rs = valid_and_smoothed(r, range_min, range_max, half_window, edge_m)
     angles = np.empty(n)
     for i in range(n):
         angles[i] = angle_min + angle_inc * i
