@@ -1,13 +1,14 @@
 """The safety filter's call from a previous command, in two compiled calls around the QP (issue 16).
 
-``SafetyFilter.filter_checked`` with a finite request and a previous command (every controller cycle
-but the first) used to run a dozen compiled kernels with Python between them. :func:`filter_prepare`
-does everything before daqp (the limited request, the influence distance, the rows and daqp's
-inputs), :func:`filter_finish` everything after it (the QP's solution, the first re-choice of the
-bounds, the guard, the verification and the result's scale and state). Both call the kernels the
-Python called, in the same order and with the same floats, so the result is the one of
-``tests/reference/safety_filter_glue.py`` (the Python this replaced) to the bit. A case these calls
-do not finish (a second re-choice, the least-violation QP, daqp failing) returns to that Python.
+``SafetyFilter.filter_checked`` with a finite request and a previous command (every controller
+cycle: the limiter's first previous twist is zero) used to run a dozen compiled kernels with Python
+between them. :func:`filter_prepare` does everything before daqp (the limited request, the
+influence distance, the rows and daqp's inputs), :func:`filter_finish` everything after it (the
+QP's solution, the first re-choice of the bounds, the guard, the verification and the result's
+scale and state). Both call the kernels the Python called, in the same order and with the same
+floats, so the result is the one of ``SafetyFilter._filter_in_python`` (the Python this replaced,
+still the path without a previous command) to the bit. A case these calls do not finish (a second
+re-choice, the least-violation QP, daqp failing) returns to that Python.
 """
 
 from __future__ import annotations

@@ -317,7 +317,7 @@ class SafetyFilter:
 
         if not all_finite(u_in):
             u_in = np.zeros(3) if prev is None else controlled_stop_twist(prev, dt_s, self.limits)
-        if prev is not None:  # every controller cycle but the first: two compiled calls
+        if prev is not None:  # every controller cycle (the first prev is zero): two compiled calls
             result = self._filter_from_prev(u_in, pts, float(dt_s), prev)
             if result is not None:
                 return result
@@ -350,8 +350,8 @@ class SafetyFilter:
 
     def _filter_in_python(self, u_in: FloatArray, pts: FloatArray, dt_s: float,
                           prev: FloatArray | None) -> SafetyResult:
-        """:meth:`filter_checked` with a finite ``u_in``, step by step: the path of the first
-        cycle (no ``prev``) and of what :meth:`_filter_from_prev` leaves to it."""
+        """:meth:`filter_checked` with a finite ``u_in``, step by step: the path without a
+        previous command and of what :meth:`_filter_from_prev` leaves to it."""
         if prev is None:
             u_ref = base_speed_scale(u_in, self.limits) * u_in
             influence = self.influence_distance_m(dt_s)
