@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from loadshare._blas_kernels import points_from_frame
 from loadshare._exact_math_kernels import hypot as exact_hypot
 from loadshare.io_types import FloatArray
+from loadshare.obstacles._human_mask_kernels import farther_than
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -334,6 +335,47 @@ def scan_visibility_and_hits(r: FloatArray, range_min: float, range_max: float, 
             pts[q, 1] = ly + rs[i] * math.sin(a)
             q += 1
     return vis, pts
+
+
+# the memory's constants in insert_scan_kernel (ObstacleMemory._insert_consts, in this order)
+K_MARK_RANGE = 0  # mark_range_m
+K_CLEAR_MARGIN = 1  # clear_margin_m
+K_MAX_STRETCH = 2  # the grazing-angle stretch's cap
+K_LOG_ODDS_MISS = 3
+K_LOG_ODDS_MIN = 4
+K_OCCUPIED = 5  # the log odds above which a cell is occupied
+K_LOG_ODDS_HIT = 6
+K_LOG_ODDS_MAX = 7
+K_KNOWN_RANGE = 8  # known_range_m
+K_HUMAN_RADIUS = 9  # human_mask_radius_m
+N_INSERT_CONSTS = 10
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def insert_scan_kernel(r: FloatArray, range_min: float, range_max: float, half_window: int,
+                       edge_m: float, angles: FloatArray, angle_min: float, angle_inc: float,
+                       lx: float, ly: float, lyaw: float, now: float, consts: FloatArray,
+                       count: NDArray[np.int64], pt: FloatArray, evidence: FloatArray,
+                       occ: NDArray[np.bool_], t_hit: FloatArray, occ_res: float,
+                       occ_origin: NDArray[np.int64], count_cap: int, t_seen: FloatArray,
+                       disc: NDArray[np.int64], base_i: int, base_j: int,
+                       known_origin: NDArray[np.int64], known_res: float, has_human: bool,
+                       hx: float, hy: float) -> int:  # pragma: no cover (compiled)
+    """``ObstacleMemory.insert_scan``'s compiled steps in one call, in their order: what the beams
+    see and hit (:func:`scan_visibility_and_hits`), the misses (:func:`clear_seen_through`), the
+    seen cells (:func:`mark_seen`), the hits away from the partner (``human_keep_mask``: all kept
+    without ``has_human``) folded in (:func:`mark_hits`). Returns the hits marked."""
+    vis, pts = scan_visibility_and_hits(r, range_min, range_max, half_window, edge_m, angles, lx,
+                                        ly, lyaw, consts[K_MARK_RANGE])
+    clear_seen_through(count, pt, evidence, occ, lx, ly, lyaw, vis, angle_min, angle_inc,
+                       consts[K_CLEAR_MARGIN], consts[K_MAX_STRETCH], consts[K_LOG_ODDS_MISS],
+                       consts[K_LOG_ODDS_MIN], consts[K_OCCUPIED])
+    mark_seen(t_seen, disc, base_i, base_j, known_origin, known_res, lx, ly, lyaw, vis, angle_min,
+              angle_inc, consts[K_KNOWN_RANGE], now)
+    keep = (farther_than(pts, hx, hy, consts[K_HUMAN_RADIUS]) if has_human
+            else np.ones(pts.shape[0], dtype=np.bool_))
+    return mark_hits(pts, keep, occ_res, occ_origin, count, pt, evidence, occ, t_hit, now,
+                     count_cap, consts[K_LOG_ODDS_HIT], consts[K_LOG_ODDS_MAX], consts[K_OCCUPIED])
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")

@@ -32,19 +32,16 @@ from loadshare._blas_kernels import points_from_frame
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray, ScanInput
 from loadshare.obstacles._memory_kernels import (
+    N_INSERT_CONSTS,
     cap_can_bind,
     capped,
-    clear_seen_through,
     forget_decayed,
-    mark_hits,
-    mark_seen,
+    insert_scan_kernel,
     planar_speed_cap,
     remembered_points,
-    scan_visibility_and_hits,
     smooth_ranges_kernel,
     swept_counts,
 )
-from loadshare.obstacles.human_mask import human_keep_mask
 from loadshare.params import FieldParams
 
 IntArray = NDArray[np.int64]
@@ -84,6 +81,20 @@ def smooth_ranges(ranges_m: FloatArray, valid: BoolArray, half_window: int,
     return smooth_ranges_kernel(np.ascontiguousarray(r.ravel()),
                                 np.ascontiguousarray(np.asarray(valid, dtype=np.bool_).ravel()),
                                 int(half_window), float(edge_m)).reshape(r.shape)
+
+
+def _partner(human_xy_odom: ArrayLike | None, radius_m: float) -> tuple[bool, float, float]:
+    """(whether hits near the partner are dropped, the partner's x, y): as ``human_keep_mask``
+    decides, nothing is masked without a finite (2,) position and a finite radius > 0."""
+    if human_xy_odom is None:
+        return False, 0.0, 0.0
+    h = np.asarray(human_xy_odom, dtype=np.float64).ravel()
+    if h.shape != (2,) or not math.isfinite(radius_m) or radius_m <= 0.0:
+        return False, 0.0, 0.0
+    hx, hy = h.tolist()
+    if not (math.isfinite(hx) and math.isfinite(hy)):
+        return False, 0.0, 0.0
+    return True, hx, hy
 
 
 def _compose(pose_odom: FloatArray, pose_base: FloatArray) -> FloatArray:
@@ -149,6 +160,12 @@ class ObstacleMemory:
         disc = di * di + dj * dj <= r_cells * r_cells
         self._disc = np.column_stack([di[disc], dj[disc]])  # known-grid cells around a LIDAR
         self._count_cap = max(1, round(1.0 / params.point_smoothing))
+        # insert_scan_kernel's constants (_memory_kernels.K_*, in that order)
+        self._insert_consts = np.array([
+            params.mark_range_m, params.clear_margin_m, _MAX_GRAZING_STRETCH, LOG_ODDS_MISS,
+            LOG_ODDS_MIN, OCCUPIED_LOG_ODDS, LOG_ODDS_HIT, LOG_ODDS_MAX, params.known_range_m,
+            params.human_mask_radius_m], dtype=np.float64)
+        assert self._insert_consts.size == N_INSERT_CONSTS
         self._sweep_local = self._sweep_pattern()
         self._turn_sweeps: dict[float, tuple[FloatArray, IntArray, IntArray]] = {}
         self._angles_key: tuple[int, float, float] | None = None
@@ -197,16 +214,29 @@ class ObstacleMemory:
         angles = self._beam_angles(r.size, float(scan.angle_min_rad), float(scan.angle_increment_rad))
         lp = _compose(pose, lp_base)
         self._recenter(pose[:2])
-        # A compiled loop over the beams: a measurement is finite within [range_min, range_max),
-        # smoothed (smooth_ranges); what each beam says about visibility: free up to its range, +Inf
-        # (no return) up to any range, -Inf and NaN nothing; the hits within mark_range_m in odom.
-        vis, pts = scan_visibility_and_hits(
+        has_human, hx, hy = _partner(human_xy_odom, p.human_mask_radius_m)
+        occ_win, known_win = self._occ_win, self._known_win
+        lx, ly, lyaw = lp.tolist()
+        # One compiled call (_memory_kernels.insert_scan_kernel), in this order: the beams (a
+        # measurement is finite within [range_min, range_max), smoothed (smooth_ranges); what each
+        # beam says about visibility: free up to its range, +Inf (no return) up to any range, -Inf
+        # and NaN nothing; the hits within mark_range_m in odom); a miss for each cell ever hit
+        # that the beam nearest in bearing (and its neighbours) passes beyond by clear_margin_m (a
+        # beam meeting a surface at a grazing angle α ends δ / sin α beyond a point δ in front of
+        # it: the neighbours give cot α = |dr/dθ| / r, and the margin is stretched by 1 / sin α, at
+        # most 10×); the cells of the disc about the LIDAR that its beams reach (+ half a cell),
+        # within range, stamped seen; the hits away from the partner folded into their cells (the
+        # mean of a cell's hits of this scan enters its point as a running mean, a moving average
+        # once capped, one hit of evidence).
+        return int(insert_scan_kernel(
             np.ascontiguousarray(r), float(scan.range_min_m), float(scan.range_max_m),
-            int(p.beam_window), float(p.beam_edge_m), angles, float(lp[0]), float(lp[1]),
-            float(lp[2]), float(p.mark_range_m))
-        self._clear_seen_through(lp, vis, scan)
-        self._mark_seen(lp, vis, scan, now)
-        return self._mark_hits(pts, human_keep_mask(pts, human_xy_odom, p.human_mask_radius_m), now)
+            int(p.beam_window), float(p.beam_edge_m), angles, float(scan.angle_min_rad),
+            float(scan.angle_increment_rad), lx, ly, lyaw, now, self._insert_consts, self._count,
+            self._pt, self._evidence, self._occ, self._t_hit, occ_win.res, occ_win.origin,
+            self._count_cap, self._t_seen, self._disc,
+            math.floor(lx / known_win.res) - int(known_win.origin[0]),
+            math.floor(ly / known_win.res) - int(known_win.origin[1]), known_win.origin,
+            known_win.res, has_human, hx, hy))
 
     def _beam_angles(self, n: int, angle_min: float, inc: float) -> FloatArray:
         if (n, angle_min, inc) != self._angles_key:
@@ -218,35 +248,6 @@ class ObstacleMemory:
         self._occ_win.recenter(xy, [self._occ, self._evidence, self._pt, self._count, self._t_hit],
                                [0.0, 0.0, 0.0, 0.0, -np.inf])
         self._known_win.recenter(xy, [self._t_seen], [-np.inf])
-
-    def _clear_seen_through(self, lp: FloatArray, vis: FloatArray, scan: ScanInput) -> None:
-        # A compiled loop over the cells ever hit: a miss for each one the beam nearest in bearing
-        # (and its neighbours) passes beyond by clear_margin_m. A beam meeting a surface at a
-        # grazing angle α ends δ / sin α beyond a point δ in front of it: the neighbours give
-        # cot α = |dr/dθ| / r, and the margin is stretched by 1 / sin α (at most 10×).
-        clear_seen_through(self._count, self._pt, self._evidence, self._occ, float(lp[0]),
-                           float(lp[1]), float(lp[2]), np.ascontiguousarray(vis, dtype=np.float64),
-                           float(scan.angle_min_rad), float(scan.angle_increment_rad),
-                           float(self.params.clear_margin_m), _MAX_GRAZING_STRETCH, LOG_ODDS_MISS,
-                           LOG_ODDS_MIN, OCCUPIED_LOG_ODDS)
-
-    def _mark_seen(self, lp: FloatArray, vis: FloatArray, scan: ScanInput, now: float) -> None:
-        win = self._known_win
-        # A compiled loop over the disc of cells about the LIDAR that lie in the window: a cell is
-        # seen when its centre's beam (nearest in bearing) reaches it (+ half a cell), within range.
-        mark_seen(self._t_seen, self._disc, math.floor(lp[0] / win.res) - int(win.origin[0]),
-                  math.floor(lp[1] / win.res) - int(win.origin[1]), win.origin, win.res,
-                  float(lp[0]), float(lp[1]), float(lp[2]), np.ascontiguousarray(vis, dtype=np.float64),
-                  float(scan.angle_min_rad), float(scan.angle_increment_rad),
-                  float(self.params.known_range_m), now)
-
-    def _mark_hits(self, pts: FloatArray, keep: BoolArray, now: float) -> int:
-        """Fold the kept hits into their cells (a compiled loop): the mean of a cell's hits of this
-        scan enters its point as a running mean (a moving average once capped), one hit of evidence."""
-        win = self._occ_win
-        return int(mark_hits(np.ascontiguousarray(pts, dtype=np.float64), keep, win.res, win.origin,
-                             self._count, self._pt, self._evidence, self._occ, self._t_hit, now,
-                             self._count_cap, LOG_ODDS_HIT, LOG_ODDS_MAX, OCCUPIED_LOG_ODDS))
 
     # ------------------------------------------------------------------ queries
     def forget(self, t_s: float) -> None:
