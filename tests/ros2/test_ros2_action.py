@@ -20,6 +20,7 @@ import pytest
 import rclpy
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from std_srvs.srv import Trigger
 
 from loadshare.controller import Controller
@@ -29,6 +30,7 @@ from loadshare.ros2.lockstep import LockstepDriver
 from loadshare.synthetic import Box2D, SyntheticBench
 
 control_msgs_action = pytest.importorskip("control_msgs.action")
+RCLError = rclpy_implementation.RCLError  # what rcl's failures raise in rclpy
 FollowJointTrajectory = control_msgs_action.FollowJointTrajectory
 
 NODE = "/loadshare_node"
@@ -139,10 +141,16 @@ def test_the_node_sends_one_goal_per_cycle_with_the_in_process_positions(
         # the node's action client, as the graph lists it (discovery arrives piecemeal: wait for it)
         expected = (config.ros.topics.arm_action, ["control_msgs/action/FollowJointTrajectory"])
         deadline = time.monotonic() + 60.0
+        clients: list[tuple[str, list[str]]] = []
         while time.monotonic() < deadline:
-            clients = rclpy.action.get_action_client_names_and_types_by_node(
-                driver.node, "loadshare_node", "/"
-            )
+            try:
+                clients = rclpy.action.get_action_client_names_and_types_by_node(
+                    driver.node, "loadshare_node", "/"
+                )
+            except RCLError:
+                # the node is in the graph before its endpoints are: rcl then fails the query
+                # ("error not set", seen once in CI); it is not discovered yet, so ask again
+                clients = []
             if expected in [(n, list(t)) for n, t in clients]:
                 break
             time.sleep(0.05)
