@@ -194,9 +194,9 @@ class DirectionProposal:
     def update_checked(self, pose_odom: FloatArray, wrench_ext_base: FloatArray,
                        points_odom: FloatArray, dt_s: float,
                        board_pose_base: FloatArray | None) -> tuple[float, float, bool]:
-        """:meth:`update`'s tangential push (fx, fy) and whether the pull is blocked, for a finite
-        float64 (3,) pose, a finite (6,) wrench, C-contiguous float64 (N, 2) points and a board
-        pose (or None), without the diagnostics (the controller's hot path). Anything not finite
+        """:meth:`update`'s tangential push (fx, fy) and whether the pull is blocked, for a float64
+        (3,) pose, a (6,) wrench, C-contiguous float64 (N, 2) points and a board pose (or None),
+        without the diagnostics (the controller's hot path). A pose or wrench that is not finite
         goes through :meth:`update`'s checks (and raises there, as it always did)."""
         x, y, yaw = pose_odom.tolist()
         if not math.isfinite(x + y + yaw + float(wrench_ext_base.sum())):

@@ -59,12 +59,24 @@ def human_keep_mask(points_odom: ArrayLike, human_xy_odom: ArrayLike | None, rad
         radius_m: mask radius [m].
     """
     pts = np.asarray(points_odom, dtype=np.float64).reshape(-1, 2)
+    partner = masked_partner(human_xy_odom, radius_m)
+    if partner is None:
+        return np.ones(len(pts), dtype=bool)
+    return farther_than(np.ascontiguousarray(pts), partner[0], partner[1], float(radius_m))
+
+
+def masked_partner(human_xy_odom: ArrayLike | None, radius_m: float) -> tuple[float, float] | None:
+    """The partner's (x, y) [m] when :func:`human_keep_mask` masks anyone: a finite (2,) position
+    and a finite radius > 0; None otherwise (everything is kept)."""
     if human_xy_odom is None:
-        return np.ones(len(pts), dtype=bool)
+        return None
     h = np.asarray(human_xy_odom, dtype=np.float64).ravel()
-    if h.shape != (2,) or not np.all(np.isfinite(h)) or not math.isfinite(radius_m) or radius_m <= 0.0:
-        return np.ones(len(pts), dtype=bool)
-    return farther_than(np.ascontiguousarray(pts), float(h[0]), float(h[1]), float(radius_m))
+    if h.shape != (2,) or not math.isfinite(radius_m) or radius_m <= 0.0:
+        return None
+    hx, hy = h.tolist()
+    if not (math.isfinite(hx) and math.isfinite(hy)):
+        return None
+    return hx, hy
 
 
 def human_keep_mask_checked(points: FloatArray, hx: float, hy: float,

@@ -42,6 +42,7 @@ from loadshare.obstacles._memory_kernels import (
     smooth_ranges_kernel,
     swept_counts,
 )
+from loadshare.obstacles.human_mask import masked_partner
 from loadshare.params import FieldParams
 
 IntArray = NDArray[np.int64]
@@ -81,20 +82,6 @@ def smooth_ranges(ranges_m: FloatArray, valid: BoolArray, half_window: int,
     return smooth_ranges_kernel(np.ascontiguousarray(r.ravel()),
                                 np.ascontiguousarray(np.asarray(valid, dtype=np.bool_).ravel()),
                                 int(half_window), float(edge_m)).reshape(r.shape)
-
-
-def _partner(human_xy_odom: ArrayLike | None, radius_m: float) -> tuple[bool, float, float]:
-    """(whether hits near the partner are dropped, the partner's x, y): as ``human_keep_mask``
-    decides, nothing is masked without a finite (2,) position and a finite radius > 0."""
-    if human_xy_odom is None:
-        return False, 0.0, 0.0
-    h = np.asarray(human_xy_odom, dtype=np.float64).ravel()
-    if h.shape != (2,) or not math.isfinite(radius_m) or radius_m <= 0.0:
-        return False, 0.0, 0.0
-    hx, hy = h.tolist()
-    if not (math.isfinite(hx) and math.isfinite(hy)):
-        return False, 0.0, 0.0
-    return True, hx, hy
 
 
 def _compose(pose_odom: FloatArray, pose_base: FloatArray) -> FloatArray:
@@ -214,7 +201,8 @@ class ObstacleMemory:
         angles = self._beam_angles(r.size, float(scan.angle_min_rad), float(scan.angle_increment_rad))
         lp = _compose(pose, lp_base)
         self._recenter(pose[:2])
-        has_human, hx, hy = _partner(human_xy_odom, p.human_mask_radius_m)
+        partner = masked_partner(human_xy_odom, p.human_mask_radius_m)  # (None: nobody masked)
+        hx, hy = (0.0, 0.0) if partner is None else partner
         occ_win, known_win = self._occ_win, self._known_win
         lx, ly, lyaw = lp.tolist()
         # One compiled call (_memory_kernels.insert_scan_kernel), in this order: the beams (a
@@ -236,7 +224,7 @@ class ObstacleMemory:
             self._count_cap, self._t_seen, self._disc,
             math.floor(lx / known_win.res) - int(known_win.origin[0]),
             math.floor(ly / known_win.res) - int(known_win.origin[1]), known_win.origin,
-            known_win.res, has_human, hx, hy))
+            known_win.res, partner is not None, hx, hy))
 
     def _beam_angles(self, n: int, angle_min: float, inc: float) -> FloatArray:
         if (n, angle_min, inc) != self._angles_key:
