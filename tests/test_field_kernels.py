@@ -13,6 +13,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from loadshare import _numpy_blas
 from loadshare.obstacles.field import ObstacleField
 from loadshare.params import FieldParams
 from reference.field_query import ObstacleField as ReferenceField
@@ -54,3 +55,32 @@ def test_compiled_field_equals_the_numpy_reference_to_the_bit(seed: int, overrid
         ub, gb = ref.potential_and_gradient(pose, with_board)
         assert ua == pytest.approx(ub, rel=1e-12, abs=1e-12)
         np.testing.assert_allclose(ga, gb, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.skipif(not _numpy_blas.AVAILABLE, reason="numpy's BLAS is not bound here")
+@pytest.mark.parametrize("seed", range(6))
+def test_the_compiled_sums_equal_numpys_sums_to_the_bit(seed: int) -> None:
+    """``field_potential`` (the sums in the compiled call, by numpy's own BLAS functions) against
+    ``_numpy_sums`` (numpy) on the same terms: every output equal to the bit, over scenes with up
+    to a few hundred pairs (the dot products are then the BLAS microkernel's)."""
+    rng = np.random.default_rng(100 + seed)
+    params = dataclasses.replace(FieldParams(), influence_m=0.6)  # many pairs within the cutoff
+    compiled, summed = ObstacleField(params), ObstacleField(params)
+    summed.compiled_sums = False
+    assert compiled.compiled_sums
+    pairs = []
+    for step in range(60):
+        if step % 6 == 0:
+            pose, pts, conf, board = _scene(rng, 0 if step == 30 else int(rng.integers(0, 700)))
+            compiled.update(pts, pose, conf, board)
+            summed.update(pts, pose, conf, board)
+        pose = pose + rng.normal(0.0, 0.02, 3)
+        with_board = None if step % 7 == 3 else board
+        a, b = compiled._evaluate(pose, with_board), summed._evaluate(pose, with_board)
+        assert a[0] == b[0] and a[2:] == b[2:]
+        np.testing.assert_array_equal(a[1], b[1])
+        pairs.append(a[4])
+        qa, qb = compiled.query(pose, 0.01, with_board), summed.query(pose, 0.01, with_board)
+        for f in dataclasses.fields(qa):
+            np.testing.assert_array_equal(getattr(qa, f.name), getattr(qb, f.name), err_msg=f.name)
+    assert sum(k >= 32 for k in pairs) >= 20 and 0 in pairs

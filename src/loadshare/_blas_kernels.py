@@ -20,6 +20,12 @@ result to the bit; ``tests/test_blas_kernels.py`` checks each on random inputs o
 the controller's recordings are compared to the bit before and after. On a machine whose numpy
 rounds otherwise those tests fail and say so; the controller's results would then differ from
 numpy's in the last bit only.
+
+Longer products are not rewritten: with a few dozen terms the rounding is the BLAS microkernel's
+(unrolled lanes), so :func:`vector_dot` and :func:`vector_by_matrix` call the very library function
+numpy calls (:mod:`loadshare._numpy_blas`), where that library is bound. :func:`pairwise_sum` is
+numpy's own summation of a contiguous vector (``np.sum``), which is not BLAS but sets the rounding
+of every ``a.sum()`` the same way.
 """
 
 from __future__ import annotations
@@ -28,11 +34,13 @@ import math
 from typing import Any
 
 import numba
+import numpy as np
 from llvmlite import ir
 from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from loadshare._numpy_blas import CBLAS_COL_MAJOR, CBLAS_NO_TRANS, cblas_ddot, cblas_dgemv
 from loadshare.io_types import FloatArray
 
 
@@ -141,4 +149,100 @@ def max_row_excess(A: FloatArray, b: FloatArray, x: FloatArray) -> float:  # pra
             return math.nan
         if v > out:
             out = v
+    return out
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _pairwise_block(a: FloatArray, lo: int, n: int) -> float:  # pragma: no cover (compiled)
+    """``a[lo:lo + n].sum()`` for n ≤ 128, as numpy sums it: in order below 8 terms, otherwise
+    eight partial sums over the blocks of eight, combined pairwise, then the remainder in order."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = lo + 8
+    end8 = lo + n - (n % 8)
+    while i < end8:
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < lo + n:
+        res += a[i]
+        i += 1
+    return res
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _pairwise_range(a: FloatArray, lo: int, n: int) -> float:  # pragma: no cover (compiled)
+    """``a[lo:lo + n].sum()`` as numpy sums it (``pairwise_sum`` in its ``loops_utils.h``): above
+    128 terms the sum of the two halves (the first rounded down to a multiple of 8), each summed so.
+
+    numpy's recursion, run on an explicit stack (a recursive kernel loaded from numba's cache
+    crashes): frame state 0 sums the left half next, 1 the right half, 2 adds the two.
+    """
+    f_lo = np.empty(64, dtype=np.int64)
+    f_n = np.empty(64, dtype=np.int64)
+    f_state = np.empty(64, dtype=np.int64)
+    f_left = np.empty(64)
+    depth = 0
+    f_lo[0], f_n[0], f_state[0] = lo, n, 0
+    ret = 0.0
+    while depth >= 0:
+        cl, cn, st = f_lo[depth], f_n[depth], f_state[depth]
+        if cn <= 128:
+            ret = _pairwise_block(a, cl, cn)
+            depth -= 1
+            continue
+        n2 = cn // 2
+        n2 -= n2 % 8
+        if st == 0:
+            f_state[depth] = 1
+            depth += 1
+            f_lo[depth], f_n[depth], f_state[depth] = cl, n2, 0
+        elif st == 1:
+            f_left[depth] = ret
+            f_state[depth] = 2
+            depth += 1
+            f_lo[depth], f_n[depth], f_state[depth] = cl + n2, cn - n2, 0
+        else:
+            ret = f_left[depth] + ret
+            depth -= 1
+    return ret
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def pairwise_sum(a: FloatArray, n: int) -> float:  # pragma: no cover (compiled)
+    """``a[:n].sum()`` of a contiguous float64 vector (or row), to the bit as numpy sums it."""
+    if n <= 128:
+        return _pairwise_block(a, 0, n)
+    return _pairwise_range(a, 0, n)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def vector_dot(x: FloatArray, y: FloatArray) -> float:  # pragma: no cover (compiled)
+    """``x @ y`` of two contiguous float64 vectors of one length, by the ``cblas_ddot`` numpy calls
+    (:mod:`loadshare._numpy_blas`; only where :data:`loadshare._numpy_blas.AVAILABLE`)."""
+    return cblas_ddot(x.shape[0], x.ctypes, 1, y.ctypes, 1)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def vector_by_matrix(x: FloatArray, A: FloatArray) -> FloatArray:  # pragma: no cover (compiled)
+    """``x @ A`` of a contiguous (k,) vector and a C-contiguous (k, c) matrix with c ≥ 2, by the
+    ``cblas_dgemv`` numpy calls (column-major (c, k), not transposed; only where
+    :data:`loadshare._numpy_blas.AVAILABLE`). With one column numpy takes its dot product instead
+    (:func:`vector_dot`)."""
+    k, c = A.shape
+    out = np.zeros(c)
+    cblas_dgemv(CBLAS_COL_MAJOR, CBLAS_NO_TRANS, c, k, 1.0, A.ctypes, c, x.ctypes, 1, 0.0,
+                out.ctypes, 1)
     return out

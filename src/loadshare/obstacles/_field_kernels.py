@@ -3,7 +3,10 @@
 Each kernel performs, element by element and in the same order, the operations of the numpy code it
 replaced (kept in ``tests/reference/field_query.py``), so the results are equal to the bit: with a
 few dozen points per query the cost was the number of numpy calls, not the points. The sums over
-the points stay in numpy (its pairwise summation and BLAS dot products set the rounding).
+the points are numpy's: its pairwise summation (:func:`loadshare._blas_kernels.pairwise_sum`) and
+the BLAS functions numpy calls for its dot products (:mod:`loadshare._numpy_blas`, in
+:func:`field_potential`; where that library is not bound, :mod:`loadshare.obstacles.field` sums in
+numpy).
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import math
 import numba
 import numpy as np
 
+from loadshare._blas_kernels import pairwise_sum, vector_by_matrix, vector_dot
 from loadshare.footprint import rectangle_sd_local
 from loadshare.io_types import FloatArray
 
@@ -127,6 +131,32 @@ def blend_terms(d: FloatArray, d_eff: FloatArray, g: FloatArray, cut: float, ign
         gu[q, 2] = g[i, 2]
         q += 1
     return m, u, du, dm, gu
+
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def field_potential(base_pts: FloatArray, base_extra: FloatArray, board_pts: FloatArray,
+                    board_extra: FloatArray, with_board: bool, x: float, y: float, c: float,
+                    s: float, hx: float, hy: float, bfx: float, bfy: float, cb: float, sb: float,
+                    half: float, half_w: float, lever_x: float, lever_y: float, cut: float,
+                    ignore_inside: float, d0: float, f0: float, p: float, tau: float
+                    ) -> tuple[float, FloatArray, float, float, int]:  # pragma: no cover
+    """:func:`field_terms` and the soft-min's sums in one call: (U_total, ∂U/∂q (3,), clearance of
+    the base, of the board, pairs used), as ``ObstacleField._numpy_sums`` forms them from the
+    terms, to the bit: ``Σm`` by numpy's pairwise sum, ``m @ U`` and ``coef @ g`` by the BLAS
+    functions numpy calls (only where :data:`loadshare._numpy_blas.AVAILABLE`)."""
+    m, u, du, dm, g, clear_base, clear_board = field_terms(
+        base_pts, base_extra, board_pts, board_extra, with_board, x, y, c, s, hx, hy, bfx, bfy, cb,
+        sb, half, half_w, lever_x, lever_y, cut, ignore_inside, d0, f0, p, tau)
+    k = m.shape[0]
+    if k == 0:
+        return 0.0, np.zeros(3), clear_base, clear_board, 0
+    total = pairwise_sum(m, k)
+    u_total = vector_dot(m, u) / total
+    coef = np.empty(k)
+    for i in range(k):
+        coef[i] = (m[i] * du[i] + dm[i] * (u[i] - u_total)) / total
+    return u_total, vector_by_matrix(coef, g), clear_base, clear_board, k
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

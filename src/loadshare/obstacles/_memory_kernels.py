@@ -12,7 +12,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from loadshare._blas_kernels import points_from_frame
+from loadshare._blas_kernels import pairwise_sum, points_from_frame
 from loadshare._exact_math_kernels import hypot as exact_hypot
 from loadshare.io_types import FloatArray
 from loadshare.obstacles._human_mask_kernels import farther_than
@@ -85,34 +85,6 @@ def unknown_counts(xy: FloatArray, known_res: float, known_origin: NDArray[np.in
     return known, never
 
 
-@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _pairwise_sum(a: FloatArray, n: int) -> float:  # pragma: no cover (compiled)
-    """``a[:n].sum()`` as numpy sums a row: pairwise, eight partial sums (n ≤ 128)."""
-    if n < 8:
-        res = 0.0
-        for i in range(n):
-            res += a[i]
-        return res
-    r0, r1, r2, r3 = a[0], a[1], a[2], a[3]
-    r4, r5, r6, r7 = a[4], a[5], a[6], a[7]
-    i = 8
-    while i < n - (n % 8):
-        r0 += a[i]
-        r1 += a[i + 1]
-        r2 += a[i + 2]
-        r3 += a[i + 3]
-        r4 += a[i + 4]
-        r5 += a[i + 5]
-        r6 += a[i + 6]
-        r7 += a[i + 7]
-        i += 8
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while i < n:
-        res += a[i]
-        i += 1
-    return res
-
-
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _insert_sorted(win: FloatArray, count: int, v: float) -> None:  # pragma: no cover (compiled)
     """Insert ``v`` into the sorted ``win[:count]``, after the values equal to it."""
@@ -171,7 +143,7 @@ def smooth_ranges_kernel(r: FloatArray, valid: NDArray[np.bool_], half_window: i
             else:
                 row[q] = 0.0
         if n_ok > 0:
-            out[i] = _pairwise_sum(row, w) / n_ok
+            out[i] = pairwise_sum(row, w) / n_ok
     return out
 
 

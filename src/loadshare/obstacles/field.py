@@ -38,9 +38,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from loadshare import _numpy_blas
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray
-from loadshare.obstacles._field_kernels import field_terms, select_points
+from loadshare.obstacles._field_kernels import field_potential, field_terms, select_points
 from loadshare.params import FieldParams
 
 
@@ -115,6 +116,8 @@ class ObstacleField:
         self.half_extents_m = (float(footprint_half_extents_m[0]),
                                float(footprint_half_extents_m[1]))
         self.board_length_m = float(board_length_m)
+        # the soft-min's sums in the compiled call (numpy's BLAS bound), else in numpy: one result
+        self.compiled_sums = _numpy_blas.AVAILABLE
         self.reset()
 
     def reset(self) -> None:
@@ -187,7 +190,9 @@ class ObstacleField:
         One compiled call: per (rectangle, point) pair the signed distance of
         :func:`loadshare.footprint.rectangle_sd_local` and its gradient with respect to the base
         pose, for base and board, then the soft-min blend of the used pairs (see the module
-        docstring); the sums stay in numpy (its pairwise sum and BLAS dot products set the rounding).
+        docstring) and its sums, rounded as numpy's (:func:`_field_kernels.field_potential`).
+        Where numpy's BLAS is not bound (:data:`loadshare._numpy_blas.AVAILABLE`), the sums are
+        numpy's own (:meth:`_numpy_sums`): the same result.
         """
         with_board = self.params.include_board and board_pose_base is not None and len(self._board_pts) > 0
         c, s = math.cos(pose[2]), math.sin(pose[2])
@@ -200,12 +205,21 @@ class ObstacleField:
             lever_x, lever_y = -s * bx - c * by, c * bx - s * by
         hx, hy = self.half_extents_m
         p = self.params
-        m, u, du, dm, g, clear_base, clear_board = field_terms(
-            self._base_pts, self._base_extra, self._board_pts, self._board_extra, with_board,
-            float(pose[0]), float(pose[1]), c, s, hx, hy, bfx, bfy, cb, sb,
-            0.5 * self.board_length_m, 0.5 * p.board_width_m, lever_x, lever_y,
-            BLEND_CUTOFF * p.influence_m, p.ignore_inside_m, p.influence_m, p.contact_force_n,
-            p.barrier_exponent, p.temperature_m)
+        args = (self._base_pts, self._base_extra, self._board_pts, self._board_extra, with_board,
+                float(pose[0]), float(pose[1]), c, s, hx, hy, bfx, bfy, cb, sb,
+                0.5 * self.board_length_m, 0.5 * p.board_width_m, lever_x, lever_y,
+                BLEND_CUTOFF * p.influence_m, p.ignore_inside_m, p.influence_m, p.contact_force_n,
+                p.barrier_exponent, p.temperature_m)
+        if self.compiled_sums:
+            return field_potential(*args)
+        return self._numpy_sums(*field_terms(*args))
+
+    @staticmethod
+    def _numpy_sums(m: FloatArray, u: FloatArray, du: FloatArray, dm: FloatArray, g: FloatArray,
+                    clear_base: float, clear_board: float
+                    ) -> tuple[float, FloatArray, float, float, int]:
+        """The soft-min's sums of :func:`_field_kernels.field_terms`' terms, in numpy (the code
+        :func:`_field_kernels.field_potential` equals to the bit)."""
         if m.size == 0:
             return 0.0, np.zeros(3), clear_base, clear_board, 0
         total = float(m.sum())
