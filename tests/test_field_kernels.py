@@ -62,25 +62,30 @@ def test_compiled_field_equals_the_numpy_reference_to_the_bit(seed: int, overrid
 def test_the_compiled_sums_equal_numpys_sums_to_the_bit(seed: int) -> None:
     """``field_potential`` (the sums in the compiled call, by numpy's own BLAS functions) against
     ``_numpy_sums`` (numpy) on the same terms: every output equal to the bit, over scenes with up
-    to a few hundred pairs (the dot products are then the BLAS microkernel's)."""
+    to a few hundred pairs (the dot products are then the BLAS microkernel's); and the hot path's
+    ``query_checked`` (one call, ``field_step``) against ``query`` with its filter."""
     rng = np.random.default_rng(100 + seed)
     params = dataclasses.replace(FieldParams(), influence_m=0.6)  # many pairs within the cutoff
-    compiled, summed = ObstacleField(params), ObstacleField(params)
+    compiled, summed, checked = ObstacleField(params), ObstacleField(params), ObstacleField(params)
     summed.compiled_sums = False
-    assert compiled.compiled_sums
+    assert compiled.compiled_sums and checked.compiled_sums
     pairs = []
     for step in range(60):
         if step % 6 == 0:
             pose, pts, conf, board = _scene(rng, 0 if step == 30 else int(rng.integers(0, 700)))
-            compiled.update(pts, pose, conf, board)
-            summed.update(pts, pose, conf, board)
+            for field in (compiled, summed, checked):
+                field.update(pts, pose, conf, board)
         pose = pose + rng.normal(0.0, 0.02, 3)
         with_board = None if step % 7 == 3 else board
         a, b = compiled._evaluate(pose, with_board), summed._evaluate(pose, with_board)
         assert a[0] == b[0] and a[2:] == b[2:]
         np.testing.assert_array_equal(a[1], b[1])
         pairs.append(a[4])
-        qa, qb = compiled.query(pose, 0.01, with_board), summed.query(pose, 0.01, with_board)
+        dt = float(rng.choice([0.002, 0.01, 0.2, np.nan]))
+        qa, qb = compiled.query(pose, dt, with_board), summed.query(pose, dt, with_board)
         for f in dataclasses.fields(qa):
             np.testing.assert_array_equal(getattr(qa, f.name), getattr(qb, f.name), err_msg=f.name)
+        # the hot path's one compiled call (field_step): the same filtered wrench and clearance
+        wrench, clearance = checked.query_checked(pose, dt, with_board)
+        assert wrench == qb.wrench_obs.tolist() and clearance == qb.clearance_m
     assert sum(k >= 32 for k in pairs) >= 20 and 0 in pairs

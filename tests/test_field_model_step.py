@@ -1,6 +1,7 @@
-"""The field model's step on the hot paths (``query_checked``, ``update_checked``; issue 16) gives the
-floats of the diagnostic calls it replaced (``ObstacleField.query`` + ``DirectionProposal.update``,
-their wrenches summed as numpy arrays), and a pose or wrench that is not finite still raises."""
+"""The field model's step on the hot paths (one compiled call, ``model_step``; or ``query_checked``
+then ``update_checked``; issue 16) gives the floats of the diagnostic calls it replaced
+(``ObstacleField.query`` + ``DirectionProposal.update``, their wrenches summed as numpy arrays),
+and a pose or wrench that is not finite still raises."""
 
 from __future__ import annotations
 
@@ -38,8 +39,15 @@ def _old_step(model: FieldObstacleModel, pose: np.ndarray, wrench: np.ndarray, d
 @pytest.mark.parametrize("seed", range(3))
 @pytest.mark.parametrize("params", [FieldParams(), FieldParams(include_board=False),
                                     FieldParams(direction_enabled=False)])
-def test_the_step_on_the_hot_paths_equals_the_diagnostic_calls(seed: int, params: FieldParams) -> None:
+@pytest.mark.parametrize("one_call", [True, False])
+def test_the_step_on_the_hot_paths_equals_the_diagnostic_calls(seed: int, params: FieldParams,
+                                                                one_call: bool) -> None:
+    """``one_call``: the step's one compiled call (``model_step``, where numpy's BLAS is bound);
+    otherwise the field's and the proposal's hot paths one after the other."""
     new, old = (FieldObstacleModel(params, (0.48, 0.40), 0.9144) for _ in range(2))
+    if one_call and not new.field.compiled_sums:
+        pytest.skip("numpy's BLAS is not bound here: the step takes the two hot paths")
+    new.field.compiled_sums = one_call
     rng = np.random.default_rng(300 + seed)
     pose, t_s = np.zeros(3), 0.0
     pushed = proposed = 0

@@ -49,9 +49,9 @@ def test_after_compile_kernels_the_node_warm_up_loads_every_kernel_from_the_cach
     assert abs(seconds["total_s"] - sum(seconds[p] for p in parts)) < 1e-9
 
     counts = json.loads(_python("-c", _COUNT_MISSES))
-    # the defaults' chain ran: direction proposal, field (its sums by numpy's BLAS), safety filter,
+    # the defaults' chain ran: the field model (its step, with numpy's BLAS), safety filter,
     # whole-body IK, display costmap (its updater)
-    assert {"proposal_step", "field_potential", "filter_prepare", "filter_finish", "arm_command",
+    assert {"model_step", "filter_prepare", "filter_finish", "arm_command",
             "serve"} <= set(counts["kernels"])
     assert counts["misses"] == {}
     assert counts["hits"] >= len(counts["kernels"])

@@ -362,3 +362,33 @@ def proposal_step(state: FloatArray, law: FloatArray, x: float, y: float, yaw: f
             t_left, t_right = free_lane_shifts_kernel(lo, hi, -right, left, gap_margin)
     tx, ty = engage_and_slide(state, law, pull, u_norm, ahead, angle, t_left, t_right, dt)
     return c * tx + s * ty, -s * tx + c * ty, ahead, angle, t_left, t_right
+
+
+# The geometry the per-step logic reads (DirectionProposal._geometry), one float64 array.
+G_FRONT_TOLERANCE, G_BLOCK_REACH, G_FACE_DEPTH, G_LOOKAHEAD, G_SLOPE, G_ALIGN_TOLERANCE = range(6)
+G_FACE_SPAN, G_MAX_SHIFT, G_GAP_MARGIN, G_ENABLED, G_INCLUDE_BOARD = range(6, 11)
+GEOMETRY_SIZE = 11
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def proposal_step_at(state: FloatArray, law: FloatArray, geometry: FloatArray, x: float, y: float,
+                     yaw: float, w0: float, w1: float, dt_s: float, pts: FloatArray,
+                     corners: FloatArray, board_local: FloatArray, has_board: bool, bx: float,
+                     by: float, byaw: float
+                     ) -> tuple[float, float, float, float, float, float]:  # pragma: no cover
+    """:func:`proposal_step` as ``DirectionProposal._proposal`` calls it: the period clamped to
+    [0, 0.1] s (0 when not finite), the board used when the geometry includes it and
+    ``has_board`` (else its pose is zero), the constants read from ``geometry`` (``G_*``)."""
+    dt = 0.0
+    if math.isfinite(dt_s):
+        dt = 0.0 if dt_s < 0.0 else dt_s  # Python's min(max(dt_s, 0.0), 0.1)
+        dt = 0.1 if dt > 0.1 else dt
+    with_board = geometry[G_INCLUDE_BOARD] != 0.0 and has_board
+    if not with_board:
+        bx = by = byaw = 0.0
+    return proposal_step(
+        state, law, x, y, yaw, w0, w1, dt, geometry[G_ENABLED] != 0.0, pts, corners, board_local,
+        with_board, bx, by, byaw, geometry[G_FRONT_TOLERANCE], geometry[G_BLOCK_REACH],
+        geometry[G_FACE_DEPTH], geometry[G_LOOKAHEAD], geometry[G_SLOPE],
+        geometry[G_ALIGN_TOLERANCE], geometry[G_FACE_SPAN], geometry[G_MAX_SHIFT],
+        geometry[G_GAP_MARGIN])

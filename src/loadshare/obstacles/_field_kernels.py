@@ -232,3 +232,75 @@ def field_terms(base_pts: FloatArray, base_extra: FloatArray, board_pts: FloatAr
         sb, half, half_w, lever_x, lever_y)
     m, u, du, dm, gu = blend_terms(d, d_eff, g, cut, ignore_inside, d0, f0, p, tau)
     return m, u, du, dm, gu, clear_base, clear_board
+
+
+# ObstacleField's constants in one array (ObstacleField._consts), for field_step
+F_HX, F_HY, F_HALF_LENGTH, F_HALF_WIDTH, F_CUT, F_IGNORE_INSIDE, F_D0, F_F0, F_P, F_TAU = range(10)
+F_LOWPASS_HZ, F_RATE_FORCE, F_RATE_TORQUE, F_INCLUDE_BOARD = range(10, 14)
+F_SIZE = 14
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _py_max(a: float, b: float) -> float:  # pragma: no cover (compiled)
+    """Python's ``max(a, b)`` of two floats: ``b`` only when ``b > a`` (signed zeros as Python)."""
+    return b if b > a else a
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _py_min(a: float, b: float) -> float:  # pragma: no cover (compiled)
+    """Python's ``min(a, b)`` of two floats: ``b`` only when ``b < a``."""
+    return b if b < a else a
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def filter_output(filt: FloatArray, raw0: float, raw1: float, raw2: float, dt_s: float,
+                  lowpass_hz: float, rate_force: float, rate_torque: float
+                  ) -> None:  # pragma: no cover (compiled)
+    """The field's output filter on the raw wrench, in place: ``filt[:3]`` the low-pass state,
+    ``filt[3:]`` the output after the rate limit, per axis (a rate of 0 disables its limit); the
+    period ``dt_s`` clamped to [0, 0.1] s (0 when not finite)."""
+    dt = _py_min(_py_max(dt_s, 0.0), 0.1) if math.isfinite(dt_s) else 0.0
+    alpha = 1.0 if lowpass_hz <= 0.0 else 1.0 - math.exp(-2.0 * math.pi * lowpass_hz * dt)
+    for i in range(3):
+        raw = raw0 if i == 0 else (raw1 if i == 1 else raw2)
+        rate = rate_torque if i == 2 else rate_force
+        filt[i] = filt[i] + alpha * (raw - filt[i])
+        step = rate * dt if rate > 0.0 else math.inf
+        filt[3 + i] = filt[3 + i] + _py_min(_py_max(filt[i] - filt[3 + i], -step), step)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def field_step(base_pts: FloatArray, base_extra: FloatArray, board_pts: FloatArray,
+               board_extra: FloatArray, consts: FloatArray, filt: FloatArray, x: float, y: float,
+               yaw: float, has_board: bool, bx: float, by: float, byaw: float, dt_s: float
+               ) -> tuple[float, float]:  # pragma: no cover (compiled)
+    """One control step of the field on checked inputs (``ObstacleField.query_checked``): the
+    potential's gradient (:func:`field_potential`) at the pose (x, y, yaw) with the board at
+    (bx, by, byaw) in ``base_link`` (``has_board``), −∇U in ``base_link`` axes, then
+    :func:`filter_output`. The filtered wrench is ``filt[3:]``.
+
+    Returns:
+        the clearances of the base and of the board [m].
+    """
+    with_board = consts[F_INCLUDE_BOARD] != 0.0 and has_board and board_pts.shape[0] > 0
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    bfx = bfy = cb = sb = lever_x = lever_y = 0.0
+    if with_board:
+        cb = math.cos(yaw + byaw)
+        sb = math.sin(yaw + byaw)
+        bfx = x + c * bx - s * by
+        bfy = y + s * bx + c * by
+        lever_x = -s * bx - c * by
+        lever_y = c * bx - s * by
+    _, grad, clear_base, clear_board, _ = field_potential(
+        base_pts, base_extra, board_pts, board_extra, with_board, x, y, c, s, consts[F_HX],
+        consts[F_HY], bfx, bfy, cb, sb, consts[F_HALF_LENGTH], consts[F_HALF_WIDTH], lever_x,
+        lever_y, consts[F_CUT], consts[F_IGNORE_INSIDE], consts[F_D0], consts[F_F0], consts[F_P],
+        consts[F_TAU])
+    g0 = grad[0]
+    g1 = grad[1]
+    g2 = grad[2]
+    filter_output(filt, -(c * g0 + s * g1), -(-s * g0 + c * g1), -g2, dt_s, consts[F_LOWPASS_HZ],
+                  consts[F_RATE_FORCE], consts[F_RATE_TORQUE])
+    return clear_base, clear_board

@@ -37,6 +37,18 @@ from numpy.typing import ArrayLike
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray
 from loadshare.obstacles._direction_kernels import (
+    G_ALIGN_TOLERANCE,
+    G_BLOCK_REACH,
+    G_ENABLED,
+    G_FACE_DEPTH,
+    G_FACE_SPAN,
+    G_FRONT_TOLERANCE,
+    G_GAP_MARGIN,
+    G_INCLUDE_BOARD,
+    G_LOOKAHEAD,
+    G_MAX_SHIFT,
+    G_SLOPE,
+    GEOMETRY_SIZE,
     LAW_SIZE,
     P_ANGLE_OFF,
     P_ANGLE_ON,
@@ -57,7 +69,7 @@ from loadshare.obstacles._direction_kernels import (
     S_SIDE,
     STATE_SIZE,
     free_lane_shifts_kernel,
-    proposal_step,
+    proposal_step_at,
 )
 from loadshare.params import FieldParams
 
@@ -146,6 +158,16 @@ class DirectionProposal:
                              (P_RATE, params.tangential_rate_nps)):
             law[index] = value
         self._law = law
+        geometry = np.empty(GEOMETRY_SIZE)
+        for index, value in ((G_FRONT_TOLERANCE, _FRONT_TOLERANCE_M),
+                             (G_BLOCK_REACH, self._block_reach_m), (G_FACE_DEPTH, _FACE_DEPTH_M),
+                             (G_LOOKAHEAD, params.lookahead_m), (G_SLOPE, self._release_slope),
+                             (G_ALIGN_TOLERANCE, _ALIGN_TOLERANCE_RAD), (G_FACE_SPAN, _FACE_SPAN_M),
+                             (G_MAX_SHIFT, params.max_shift_m), (G_GAP_MARGIN, params.gap_margin_m),
+                             (G_ENABLED, float(params.direction_enabled)),
+                             (G_INCLUDE_BOARD, float(params.include_board))):
+            geometry[index] = value
+        self._geometry = geometry
         self.reset()
 
     def reset(self) -> None:
@@ -212,13 +234,11 @@ class DirectionProposal:
                   ) -> tuple[float, float, float, float, float, float]:
         """One step on checked inputs: (fx, fy, obstacle ahead, face angle, shifts left and
         right); the state advances."""
-        p = self.params
-        with_board = p.include_board and board_pose_base is not None
+        has_board = board_pose_base is not None
         bx = by = byaw = 0.0
-        if with_board:
+        if has_board and self.params.include_board:
             bx, by, byaw = (float(v) for v in np.asarray(board_pose_base, dtype=np.float64)[:3])
-        dt = min(max(float(dt_s), 0.0), 0.1) if math.isfinite(dt_s) else 0.0
-        # One compiled call (_direction_kernels.proposal_step): the pull direction and the speed
+        # One compiled call (_direction_kernels.proposal_step_at): the pull direction and the speed
         # along it (the module docstring's step 1), the geometry ahead (the box of the base and
         # the board in the pull frame; points ahead within the box's lane block; the face is the
         # blocking points up to _FACE_DEPTH_M behind the nearest; the lane intervals those of the
@@ -227,8 +247,6 @@ class DirectionProposal:
         # tangential force (steps 2-4). Within _ALIGN_TOLERANCE_RAD of an axis of the pull the box
         # of the aligned robot is used: the robot straightens as it follows, and a few degrees of
         # yaw must not make a passage look closed (the field handles the fine alignment).
-        return proposal_step(
-            self._state, self._law, x, y, yaw, w0, w1, dt, p.direction_enabled, pts,
-            self._corners_base, self._board_local, with_board, bx, by, byaw, _FRONT_TOLERANCE_M,
-            self._block_reach_m, _FACE_DEPTH_M, p.lookahead_m, self._release_slope,
-            _ALIGN_TOLERANCE_RAD, _FACE_SPAN_M, p.max_shift_m, p.gap_margin_m)
+        return proposal_step_at(self._state, self._law, self._geometry, x, y, yaw, w0, w1,
+                                float(dt_s), pts, self._corners_base, self._board_local, has_board,
+                                bx, by, byaw)

@@ -41,7 +41,28 @@ from numpy.typing import ArrayLike
 from loadshare import _numpy_blas
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray
-from loadshare.obstacles._field_kernels import field_potential, field_terms, select_points
+from loadshare.obstacles._field_kernels import (
+    F_CUT,
+    F_D0,
+    F_F0,
+    F_HALF_LENGTH,
+    F_HALF_WIDTH,
+    F_HX,
+    F_HY,
+    F_IGNORE_INSIDE,
+    F_INCLUDE_BOARD,
+    F_LOWPASS_HZ,
+    F_P,
+    F_RATE_FORCE,
+    F_RATE_TORQUE,
+    F_SIZE,
+    F_TAU,
+    field_potential,
+    field_step,
+    field_terms,
+    filter_output,
+    select_points,
+)
 from loadshare.params import FieldParams
 
 
@@ -118,6 +139,20 @@ class ObstacleField:
         self.board_length_m = float(board_length_m)
         # the soft-min's sums in the compiled call (numpy's BLAS bound), else in numpy: one result
         self.compiled_sums = _numpy_blas.AVAILABLE
+        p = params
+        consts = np.zeros(F_SIZE)  # for field_step (the parameters are frozen)
+        for index, value in ((F_HX, self.half_extents_m[0]), (F_HY, self.half_extents_m[1]),
+                             (F_HALF_LENGTH, 0.5 * self.board_length_m),
+                             (F_HALF_WIDTH, 0.5 * p.board_width_m),
+                             (F_CUT, BLEND_CUTOFF * p.influence_m),
+                             (F_IGNORE_INSIDE, p.ignore_inside_m), (F_D0, p.influence_m),
+                             (F_F0, p.contact_force_n), (F_P, p.barrier_exponent),
+                             (F_TAU, p.temperature_m), (F_LOWPASS_HZ, p.lowpass_cutoff_hz),
+                             (F_RATE_FORCE, p.rate_limit_force_nps),
+                             (F_RATE_TORQUE, p.rate_limit_torque_nmps),
+                             (F_INCLUDE_BOARD, float(p.include_board))):
+            consts[index] = value
+        self._consts = consts
         self.reset()
 
     def reset(self) -> None:
@@ -127,8 +162,8 @@ class ObstacleField:
         self._base_extra = np.zeros(0)
         self._board_pts = np.zeros((0, 2))
         self._board_extra = np.zeros(0)
-        self._filtered = [0.0, 0.0, 0.0]  # (fx, fy, tau_z) low-passed, then rate-limited
-        self._output = [0.0, 0.0, 0.0]
+        # (fx, fy, tau_z) low-passed ([:3]), then rate-limited ([3:]: the output)
+        self._filt = np.zeros(6)
 
     # ------------------------------------------------------------------ per scan
     def update(self, points_odom: ArrayLike, pose_odom: ArrayLike,
@@ -273,6 +308,14 @@ class ObstacleField:
         if not math.isfinite(total):
             f = self.query(pose_odom, dt_s, board_pose_base)
             return f.wrench_obs.tolist(), f.clearance_m
+        if self.compiled_sums:  # one compiled call: the same floats as _filtered_step
+            has_board = board_pose_base is not None
+            bx, by, byaw = board_pose_base.tolist() if board_pose_base is not None else (0.0,) * 3
+            x, y, yaw = pose_odom.tolist()
+            clear_base, clear_board = field_step(
+                self._base_pts, self._base_extra, self._board_pts, self._board_extra, self._consts,
+                self._filt, x, y, yaw, has_board, bx, by, byaw, float(dt_s))
+            return self._filt[3:].tolist(), min(clear_base, clear_board)
         output, _, _, _, clear_base, clear_board, _ = self._filtered_step(
             pose_odom, dt_s, board_pose_base)
         return list(output), min(clear_base, clear_board)
@@ -286,12 +329,7 @@ class ObstacleField:
         g0, g1, g2 = grad.tolist()
         raw = [-(c * g0 + s * g1), -(-s * g0 + c * g1), -g2]
         p = self.params
-        dt = min(max(float(dt_s), 0.0), 0.1) if math.isfinite(dt_s) else 0.0
-        alpha = 1.0 if p.lowpass_cutoff_hz <= 0.0 else 1.0 - math.exp(-2.0 * math.pi * p.lowpass_cutoff_hz * dt)
-        rates = (p.rate_limit_force_nps, p.rate_limit_force_nps, p.rate_limit_torque_nmps)
-        filtered, output = self._filtered, self._output
-        for i in range(3):  # per axis: the low-pass, then the rate limit (0 disables it)
-            filtered[i] = filtered[i] + alpha * (raw[i] - filtered[i])
-            step = rates[i] * dt if rates[i] > 0.0 else math.inf
-            output[i] = output[i] + min(max(filtered[i] - output[i], -step), step)
+        filter_output(self._filt, raw[0], raw[1], raw[2], float(dt_s), p.lowpass_cutoff_hz,
+                      p.rate_limit_force_nps, p.rate_limit_torque_nmps)
+        output = self._filt[3:].tolist()
         return output, raw, u, grad, clear_base, clear_board, n

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from loadshare.io_types import FloatArray, ScanInput
+from loadshare.obstacles._field_model_kernels import model_step
 from loadshare.obstacles.direction import DirectionProposal
 from loadshare.obstacles.field import ObstacleField
 from loadshare.obstacles.human_mask import human_keep_mask, human_position_odom
@@ -118,19 +119,37 @@ class FieldObstacleModel:
         self, pose_odom: FloatArray, wrench_ext: FloatArray, dt_s: float, board_pose_base: FloatArray | None
     ) -> FieldStep:
         """F_obs of one control step (thesis (6.3) rows x, y, rz)."""
-        # the field's and the proposal's hot paths: the same floats as query() and update(),
-        # without their diagnostics (a pose or wrench that is not finite still raises there)
         pose_odom = np.asarray(pose_odom, dtype=np.float64)
+        wrench_ext = np.asarray(wrench_ext, dtype=np.float64)
         if board_pose_base is not None:
             board_pose_base = np.asarray(board_pose_base, dtype=np.float64)
-        w, clearance = self.field.query_checked(pose_odom, dt_s, board_pose_base)
+        field, direction = self.field, self.direction
+        if (field.compiled_sums and pose_odom.shape == (3,) and wrench_ext.shape == (6,)
+                and (board_pose_base is None or board_pose_base.shape == (3,))):
+            x, y, yaw = pose_odom.tolist()
+            check = x + y + yaw + float(wrench_ext.sum())
+            bx = by = byaw = 0.0
+            if board_pose_base is not None:
+                bx, by, byaw = board_pose_base.tolist()
+                check += bx + by + byaw
+            if math.isfinite(check):
+                # one compiled call: the floats of the two hot paths below, one after the other
+                w, blocked, clearance = model_step(
+                    field._base_pts, field._base_extra, field._board_pts, field._board_extra,
+                    field._consts, field._filt, direction._state, direction._law,
+                    direction._geometry, self._points_odom, direction._corners_base,
+                    direction._board_local, x, y, yaw, board_pose_base is not None, bx, by, byaw,
+                    float(wrench_ext[0]), float(wrench_ext[1]), float(dt_s))
+                return FieldStep(wrench_obs=w, blocked=blocked, clearance_m=clearance)
+        # the field's and the proposal's hot paths: the same floats as query() and update(),
+        # without their diagnostics (a pose or wrench that is not finite still raises there)
+        lst, clearance = self.field.query_checked(pose_odom, dt_s, board_pose_base)
         blocked = False
         if self.params.direction_enabled:
             fx, fy, blocked = self.direction.update_checked(
-                pose_odom, np.asarray(wrench_ext, dtype=np.float64), self._points_odom, dt_s,
-                board_pose_base)
-            w = [w[0] + fx, w[1] + fy, w[2] + 0.0]  # (numpy's sum of the two arrays, element-wise)
-        return FieldStep(wrench_obs=np.array(w), blocked=blocked, clearance_m=float(clearance))
+                pose_odom, wrench_ext, self._points_odom, dt_s, board_pose_base)
+            lst = [lst[0] + fx, lst[1] + fy, lst[2] + 0.0]  # (numpy's sum of the two arrays)
+        return FieldStep(wrench_obs=np.array(lst), blocked=blocked, clearance_m=float(clearance))
 
     def speed_cap_mps(self, pose_odom: FloatArray, twist_base: FloatArray, t_s: float, max_speed_mps: float) -> float:
         """Planar speed cap for moving toward never-seen space [m/s]."""
