@@ -128,3 +128,59 @@ def test_the_compiled_law_step_equals_the_python_glue_it_replaced_to_the_bit(
         np.testing.assert_array_equal(adm_ours.state.twist_base, adm_ref.state.twist_base)
         pose = pose + np.concatenate([rng.normal(0.0, 0.01, 2), rng.normal(0.0, 0.01, 1)])
     assert ours._window.shape[0] > 64 or GLUE_CASES[case].get("fall_window_s") == 0.02
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("case", range(len(CASES)))
+def test_the_one_compiled_call_equals_the_step_call_by_call(seed: int, case: int) -> None:
+    """Session 15: the constant-gain step, the law and the base twist in one compiled call
+    (``variable_step``) against the same step call by call (``_step_in_python``: the admittance's
+    own step, ``law_step``, ``set_base_twist``): every state and result to the bit, signed zeros
+    included (F_obs of −0.0 plus the rail's zero is +0.0 in both)."""
+    rng = np.random.default_rng(200 + seed)
+    params = AdmittanceParams(variable=VariableAdmittanceParams(**CASES[case]))  # type: ignore[arg-type]
+    ours, ref = VariableAdmittance(params), VariableAdmittance(params)
+    adm_ours, adm_ref = TwoMassAdmittance(params), TwoMassAdmittance(params)
+    pose = np.zeros(3)
+    f = rng.normal(0.0, 10.0, 6)
+    on_rail = 0
+    for k in range(800):
+        if k % 50 == 0:
+            f = rng.normal(0.0, 10.0, 6) * rng.uniform(0.0, 2.0)
+            if rng.uniform() < 0.3:
+                f[0] = -abs(f[0]) - 5.0  # a push (the rail)
+        wrench = f + rng.normal(0.0, 0.5, 6)
+        wrench_obs = rng.normal(0.0, 3.0, 3) * (rng.uniform() < 0.3)
+        if rng.uniform() < 0.2:
+            wrench_obs = np.array([-0.0, 0.0, -0.0])
+        clearance = None if rng.uniform() < 0.2 else float(rng.uniform(0.0, 1.0))
+        dt = 0.01 if rng.uniform() < 0.8 else float(rng.choice([0.0005, 0.005, 0.012, 0.5]))
+        twist = None if rng.uniform() < 0.2 else rng.normal(0.0, 0.5, 3)
+        with_pose = rng.uniform() < 0.9
+        args = (wrench, wrench_obs, dt, pose if with_pose else None,
+                None if twist is None else twist.copy(), clearance)
+        a = ours._step_compiled(adm_ours, *args)
+        b = ref._step_in_python(adm_ref, *args)
+        _assert_same_step(ours, ref, a, b, k)
+        assert adm_ours.state_vector.tobytes() == adm_ref.state_vector.tobytes(), k
+        assert ours._band.tobytes() == ref._band.tobytes() and ours.on_rail == ref.on_rail, k
+        np.testing.assert_array_equal(ours._window, ref._window)
+        np.testing.assert_array_equal(ours._state, ref._state)
+        on_rail += ours.on_rail
+        pose = pose + np.concatenate([rng.normal(0.0, 0.01, 2), rng.normal(0.0, 0.01, 1)])
+    if case == 2:  # the rail engages often: its wrench entered the compared steps
+        assert on_rail > 20
+
+
+def test_a_step_that_is_not_finite_still_raises_as_the_admittance_does() -> None:
+    """NaN inputs take the step call by call, whose checks raise (and the controller stops)."""
+    from loadshare.errors import InputError
+
+    params = AdmittanceParams()
+    ours, adm = VariableAdmittance(params), TwoMassAdmittance(params)
+    with pytest.raises(InputError, match="wrench_ext"):
+        ours.step(adm, np.array([np.nan, 0, 0, 0, 0, 0.0]), np.zeros(3), 0.01, np.zeros(3))
+    with pytest.raises(InputError, match="wrench_obs"):
+        ours.step(adm, np.zeros(6), np.array([0.0, np.inf, 0.0]), 0.01, np.zeros(3))
+    with pytest.raises(InputError, match="dt_s"):
+        ours.step(adm, np.zeros(6), np.zeros(3), float("nan"), np.zeros(3))

@@ -9,6 +9,7 @@ import math
 import numba
 import numpy as np
 
+from loadshare._admittance_kernels import propagate
 from loadshare._exact_math_kernels import hypot
 from loadshare.arrays import FloatArray
 
@@ -402,3 +403,47 @@ def law_step(state: FloatArray, window: FloatArray, law: FloatArray, fx: float, 
     state[S_TANK] = _min(law[L_TANK_MAX], state[S_TANK] + harvest - injection)
     state[S_TANK_MIN_SEEN] = _min(state[S_TANK_MIN_SEEN], state[S_TANK])
     return w1, s, port, harvest, injection, kinetic, refused, light
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def variable_step(phi: FloatArray, gamma: FloatArray, s0: FloatArray, f_ext: FloatArray,
+                  f_obs: FloatArray, rail: FloatArray, has_rail: bool, state: FloatArray,
+                  window: FloatArray, law: FloatArray, measured: bool, vx: float, vy: float,
+                  h: float, has_clearance: bool, clearance_m: float, active: np.ndarray,
+                  damping: FloatArray, mass: FloatArray, f_min: FloatArray, push_scale: FloatArray,
+                  on_rail: bool, band_on: bool, tau: FloatArray, band: FloatArray
+                  ) -> tuple[FloatArray, FloatArray, FloatArray, float, float, float, float,
+                             FloatArray, bool]:  # pragma: no cover (compiled)
+    """``VariableAdmittance.step`` on checked inputs in one call: the constant-gain step of the
+    state ``s0`` (``propagate`` with F_obs plus the ``rail`` wrench when ``has_rail``, as numpy
+    adds them), then :func:`law_step` (it reads F_obs without the rail, and the measured twist
+    (vx, vy) or, without ``measured``, the virtual base twist before the step), then the base
+    twist set to the law's.
+
+    Returns:
+        (the new state, w1, s, port, harvest, injection, kinetic, f̃, set): ``set`` False when w1
+        or the rest of the new state is not finite; the base twist of the new state is then the
+        constant-gain step's, for ``TwoMassAdmittance.set_base_twist``'s checks to refuse.
+    """
+    u_obs = np.empty(f_obs.shape[0])
+    for i in range(f_obs.shape[0]):
+        u_obs[i] = f_obs[i] + rail[i] if has_rail else f_obs[i]
+    s1 = propagate(phi, gamma, s0, f_ext, u_obs)
+    w0 = s0[12:15].copy()
+    thesis = s1[12:15].copy()
+    if not measured:
+        vx = w0[0]
+        vy = w0[1]
+    w1, scale, port, harvest, injection, kinetic, _, light = law_step(
+        state, window, law, f_ext[0], f_ext[1], vx, vy, h, True, f_obs[0], f_obs[1], f_obs[2],
+        has_clearance, clearance_m, w0, thesis, active, damping, mass, f_min, push_scale, on_rail,
+        band_on, tau, band)
+    ok = True
+    for i in range(15):
+        if not math.isfinite(s1[i] if i < 12 else w1[i - 12]):
+            ok = False
+    if ok:
+        s1[12] = w1[0]
+        s1[13] = w1[1]
+        s1[14] = w1[2]
+    return s1, w1, scale, port, harvest, injection, kinetic, light, ok

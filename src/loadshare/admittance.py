@@ -249,6 +249,25 @@ class TwoMassAdmittance:
         """
         f_ext = _vec("wrench_ext", wrench_ext, 6)
         f_obs = _vec("wrench_obs", wrench_obs, 3)
+        phi, gamma, h, clamped, computed = self.discretised(dt_s)
+        self._s = propagate(phi, gamma, self._s, f_ext, f_obs)
+        return AdmittanceResult(
+            twist_base_des=self._s[12:].copy(),
+            twist_ee_rel_des=self._s[6:12].copy(),
+            x_error=self._s[:6].copy(),
+            dt_s=h,
+            dt_clamped=clamped,
+            expm_computed=computed,
+        )
+
+    def discretised(self, dt_s: float) -> tuple[FloatArray, FloatArray, float, bool, bool]:
+        """The exact ZOH step a :meth:`step` of ``dt_s`` integrates: (Φ, Γ, the step [s] (clamped
+        to ``[dt_min_s, dt_max_s]``, quantised to 1 µs), whether ``dt_s`` was clamped, whether a
+        matrix exponential was computed now).
+
+        Raises:
+            InputError: ``dt_s`` is NaN.
+        """
         dt_raw = float(dt_s)
         if math.isnan(dt_raw):
             raise InputError(
@@ -259,15 +278,18 @@ class TwoMassAdmittance:
         clamped = dt_raw < p.dt_min_s or dt_raw > p.dt_max_s
         key = max(1, round(min(max(dt_raw, p.dt_min_s), p.dt_max_s) * 1e6))
         phi, gamma, computed = self._lookup(key)
-        self._s = propagate(phi, gamma, self._s, f_ext, f_obs)
-        return AdmittanceResult(
-            twist_base_des=self._s[12:].copy(),
-            twist_ee_rel_des=self._s[6:12].copy(),
-            x_error=self._s[:6].copy(),
-            dt_s=key * 1e-6,
-            dt_clamped=clamped,
-            expm_computed=computed,
-        )
+        return phi, gamma, key * 1e-6, clamped, computed
+
+    @property
+    def state_vector(self) -> FloatArray:
+        """The live (15,) state (e, v, then w as (vx, vy, wz)) that compiled steps read; replace it
+        with :meth:`replace_state_vector`, never in place."""
+        return self._s
+
+    def replace_state_vector(self, s: FloatArray) -> None:
+        """Continue from the (15,) state ``s`` a compiled step computed from :attr:`state_vector`
+        (kept as given, not checked: its producer checked it)."""
+        self._s = s
 
     def warm(self, dt_lo_s: float, dt_hi_s: float) -> int:
         """Discretise ahead every piece a step with a dt in ``[dt_lo_s, dt_hi_s]`` composes.

@@ -181,6 +181,7 @@ from loadshare._variable_admittance_kernels import (
     resum_kernel,
     schedule_kernel,
     smooth_kernel,
+    variable_step,
 )
 from loadshare.admittance import BASE_AXES, AdmittanceResult, TwoMassAdmittance
 from loadshare.arrays import FloatArray
@@ -278,6 +279,9 @@ def obstacle_level(
         has_obs, fx, fy, tz, clearance_m is not None,
         0.0 if clearance_m is None else float(clearance_m), float(p.obstacle_clearance_m),
         float(p.obstacle_band_m), float(p.obstacle_force_n))
+
+
+_NO_RAIL = np.zeros(3)  # (read only)
 
 
 class VariableAdmittance:
@@ -480,14 +484,27 @@ class VariableAdmittance:
             The admittance's result with ``twist_base_des`` from the variable base rows; the
             admittance's base state is set to it.
         """
-        w0 = admittance.base_twist()  # (vx, vy, wz) of the virtual base before the step
         f_ext = np.asarray(wrench_ext, dtype=np.float64)
-        f_obs = obs = np.asarray(wrench_obs, dtype=np.float64)  # (the law reads F_obs without the rail)
+        obs = np.asarray(wrench_obs, dtype=np.float64)  # (the law reads F_obs without the rail)
+        v_meas = None if twist_measured is None else np.asarray(twist_measured, dtype=np.float64)
+        if (f_ext.shape == (6,) and obs.shape == (3,) and math.isfinite(dt_s)
+                and math.isfinite(float(f_ext.sum()) + float(obs.sum()))
+                and (v_meas is None or (v_meas.ndim == 1 and v_meas.shape[0] >= 2))):
+            return self._step_compiled(admittance, f_ext, obs, dt_s, pose_odom, v_meas, clearance_m)
+        return self._step_in_python(admittance, f_ext, obs, dt_s, pose_odom, v_meas, clearance_m)
+
+    def _step_in_python(self, admittance: TwoMassAdmittance, f_ext: FloatArray, obs: FloatArray,
+                        dt_s: float, pose_odom: ArrayLike | None, v_meas: FloatArray | None,
+                        clearance_m: float | None) -> AdmittanceResult:
+        """:meth:`step` call by call: the path of inputs that are not finite or not shaped (the
+        admittance's checks raise on them) and what :meth:`_step_compiled` equals."""
+        w0 = admittance.base_twist()  # (vx, vy, wz) of the virtual base before the step
+        f_obs = obs
         if pose_odom is not None:
             f_obs = f_obs + self.rail_wrench(f_ext, w0, np.asarray(pose_odom, dtype=np.float64))
         res = admittance.step(f_ext, f_obs, dt_s)
         h = res.dt_s
-        v_law = w0 if twist_measured is None else np.asarray(twist_measured, dtype=np.float64)
+        v_law = w0 if v_meas is None else v_meas
         ox, oy, oz = obs[:3].tolist()
         # one compiled call: the level (schedule, then the window's mean), the scaled base step on
         # the three axes (φ = exp(−h D/M), the drive's held input, the scale, the low band, the
@@ -505,3 +522,33 @@ class VariableAdmittance:
         self.last_balance = balance
         res.twist_base_des = w1
         return res
+
+    def _step_compiled(self, admittance: TwoMassAdmittance, f_ext: FloatArray, obs: FloatArray,
+                       dt_s: float, pose_odom: ArrayLike | None, v_meas: FloatArray | None,
+                       clearance_m: float | None) -> AdmittanceResult:
+        """:meth:`step` with a finite (6,) F_ext, (3,) F_obs and ``dt_s``: the rail in Python, then
+        the constant-gain step, the law and the base twist in one compiled call
+        (:func:`~loadshare._variable_admittance_kernels.variable_step`), the same floats."""
+        s0 = admittance.state_vector
+        rail = _NO_RAIL
+        if pose_odom is not None:  # (the rail reads the virtual base twist before the step)
+            rail = self.rail_wrench(f_ext, s0[12:], np.asarray(pose_odom, dtype=np.float64))
+        phi, gamma, h, clamped, computed = admittance.discretised(dt_s)
+        self._room()
+        vx = vy = 0.0
+        if v_meas is not None:
+            vx, vy = float(v_meas[0]), float(v_meas[1])
+        s1, w1, s, port, harvest, injection, kinetic, self._band, ok = variable_step(
+            phi, gamma, s0, f_ext, obs, rail, pose_odom is not None, self._state, self._window,
+            self._law, v_meas is not None, vx, vy, h, clearance_m is not None,
+            0.0 if clearance_m is None else float(clearance_m), self._active, self._d_th,
+            self._m_th, self._f_min, self._push_scale, self._rail is not None, self._band_on,
+            self._tau, self._band)
+        self._last_scale = s
+        admittance.replace_state_vector(s1)
+        if not ok:  # a non-finite state: the admittance's own check refuses it (and raises)
+            admittance.set_base_twist(w1)
+        self.last_balance = TankStep(port, harvest, injection, kinetic)
+        return AdmittanceResult(twist_base_des=w1, twist_ee_rel_des=s1[6:12].copy(),
+                                x_error=s1[:6].copy(), dt_s=h, dt_clamped=clamped,
+                                expm_computed=computed)
