@@ -405,20 +405,25 @@ def law_step(state: FloatArray, window: FloatArray, law: FloatArray, fx: float, 
     return w1, s, port, harvest, injection, kinetic, refused, light
 
 
+# The rows of VariableAdmittance._axes (per base axis x, y, yaw), for variable_step
+A_ACTIVE, A_DAMPING, A_MASS, A_FLOOR, A_PUSH_SCALE, A_TAU = range(6)
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def variable_step(phi: FloatArray, gamma: FloatArray, s0: FloatArray, f_ext: FloatArray,
                   f_obs: FloatArray, rail: FloatArray, has_rail: bool, state: FloatArray,
                   window: FloatArray, law: FloatArray, measured: bool, vx: float, vy: float,
-                  h: float, has_clearance: bool, clearance_m: float, active: np.ndarray,
-                  damping: FloatArray, mass: FloatArray, f_min: FloatArray, push_scale: FloatArray,
-                  on_rail: bool, band_on: bool, tau: FloatArray, band: FloatArray
+                  h: float, has_clearance: bool, clearance_m: float, axes: FloatArray,
+                  on_rail: bool, band_on: bool, band: FloatArray
                   ) -> tuple[FloatArray, FloatArray, FloatArray, float, float, float, float,
                              FloatArray, bool]:  # pragma: no cover (compiled)
     """``VariableAdmittance.step`` on checked inputs in one call: the constant-gain step of the
     state ``s0`` (``propagate`` with F_obs plus the ``rail`` wrench when ``has_rail``, as numpy
     adds them), then :func:`law_step` (it reads F_obs without the rail, and the measured twist
     (vx, vy) or, without ``measured``, the virtual base twist before the step), then the base
-    twist set to the law's.
+    twist set to the law's. ``axes`` (6, 3): per base axis whether it is damped (1.0 or 0.0), the
+    thesis damping and mass, the floor fraction, the push scale and the light band's time
+    constant (the ``A_*`` rows; ``VariableAdmittance._axes``).
 
     Returns:
         (the new state, w1, s, port, harvest, injection, kinetic, f̃, set): ``set`` False when w1
@@ -436,8 +441,8 @@ def variable_step(phi: FloatArray, gamma: FloatArray, s0: FloatArray, f_ext: Flo
         vy = w0[1]
     w1, scale, port, harvest, injection, kinetic, _, light = law_step(
         state, window, law, f_ext[0], f_ext[1], vx, vy, h, True, f_obs[0], f_obs[1], f_obs[2],
-        has_clearance, clearance_m, w0, thesis, active, damping, mass, f_min, push_scale, on_rail,
-        band_on, tau, band)
+        has_clearance, clearance_m, w0, thesis, axes[A_ACTIVE] != 0.0, axes[A_DAMPING],
+        axes[A_MASS], axes[A_FLOOR], axes[A_PUSH_SCALE], on_rail, band_on, axes[A_TAU], band)
     ok = True
     for i in range(15):
         if not math.isfinite(s1[i] if i < 12 else w1[i - 12]):

@@ -321,6 +321,10 @@ class VariableAdmittance:
         self._push_scale = np.where(
             self._active, push_d / np.where(self._active, self._d_th, 1.0), 1.0
         )
+        # the per-axis constants as variable_step reads them (kernels.A_* rows)
+        self._axes = np.ascontiguousarray(np.stack([
+            self._active.astype(np.float64), self._d_th, self._m_th, self._f_min,
+            self._push_scale, self._tau]))
 
     def reset(self) -> None:
         """Thesis damping (λ = 1), the tank at its initial level, the power filter at zero."""
@@ -331,17 +335,22 @@ class VariableAdmittance:
         self._state[kernels.S_LAM] = self._state[kernels.S_APPLIED] = 1.0
         self._state[kernels.S_TANK] = self._state[kernels.S_TANK_MIN_SEEN] = self._p.tank_initial_j
         self._window = np.zeros((64, 2))  # grown by _room() when full
-        self.last_balance = TankStep(0.0, 0.0, 0.0, 0.0)
+        self._balance = (0.0, 0.0, 0.0, 0.0)  # (port, harvest, injection, kinetic) [J]
         self._rail: FloatArray | None = None
         self._last_scale = np.ones(3)
         self._band = np.zeros(3)  # f̃ per base axis: the light band's filter state
 
+    @property
+    def last_balance(self) -> TankStep:
+        """The energy balance of the last step (zeros before the first)."""
+        return TankStep(*self._balance)
+
     def _room(self) -> None:
         """At least one free row in the window's ring (the oldest row first after a growth)."""
-        head, count = int(self._state[kernels.S_HEAD]), int(self._state[kernels.S_COUNT])
         cap = self._window.shape[0]
-        if count < cap:
+        if self._state[kernels.S_COUNT] < cap:  # (the count is a whole number)
             return
+        head, count = int(self._state[kernels.S_HEAD]), int(self._state[kernels.S_COUNT])
         order = (head + np.arange(count)) % cap
         self._window = np.concatenate([self._window[order], np.zeros((cap, 2))])
         self._state[kernels.S_HEAD] = 0.0
@@ -488,7 +497,7 @@ class VariableAdmittance:
         obs = np.asarray(wrench_obs, dtype=np.float64)  # (the law reads F_obs without the rail)
         v_meas = None if twist_measured is None else np.asarray(twist_measured, dtype=np.float64)
         if (f_ext.shape == (6,) and obs.shape == (3,) and math.isfinite(dt_s)
-                and math.isfinite(float(f_ext.sum()) + float(obs.sum()))
+                and math.isfinite(sum(f_ext.tolist()) + sum(obs.tolist()))
                 and (v_meas is None or (v_meas.ndim == 1 and v_meas.shape[0] >= 2))):
             return self._step_compiled(admittance, f_ext, obs, dt_s, pose_odom, v_meas, clearance_m)
         return self._step_in_python(admittance, f_ext, obs, dt_s, pose_odom, v_meas, clearance_m)
@@ -516,10 +525,9 @@ class VariableAdmittance:
             0.0 if clearance_m is None else float(clearance_m), w0, res.twist_base_des,
             self._active, self._d_th, self._m_th, self._f_min, self._push_scale,
             self._rail is not None, self._band_on, self._tau, self._band)
-        balance = TankStep(port, harvest, injection, kinetic)
         self._last_scale = s
         admittance.set_base_twist(w1)
-        self.last_balance = balance
+        self._balance = (port, harvest, injection, kinetic)
         res.twist_base_des = w1
         return res
 
@@ -541,14 +549,13 @@ class VariableAdmittance:
         s1, w1, s, port, harvest, injection, kinetic, self._band, ok = variable_step(
             phi, gamma, s0, f_ext, obs, rail, pose_odom is not None, self._state, self._window,
             self._law, v_meas is not None, vx, vy, h, clearance_m is not None,
-            0.0 if clearance_m is None else float(clearance_m), self._active, self._d_th,
-            self._m_th, self._f_min, self._push_scale, self._rail is not None, self._band_on,
-            self._tau, self._band)
+            0.0 if clearance_m is None else float(clearance_m), self._axes,
+            self._rail is not None, self._band_on, self._band)
         self._last_scale = s
         admittance.replace_state_vector(s1)
         if not ok:  # a non-finite state: the admittance's own check refuses it (and raises)
             admittance.set_base_twist(w1)
-        self.last_balance = TankStep(port, harvest, injection, kinetic)
+        self._balance = (port, harvest, injection, kinetic)
         return AdmittanceResult(twist_base_des=w1, twist_ee_rel_des=s1[6:12].copy(),
                                 x_error=s1[:6].copy(), dt_s=h, dt_clamped=clamped,
                                 expm_computed=computed)

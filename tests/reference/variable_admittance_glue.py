@@ -32,7 +32,7 @@ class VariableAdmittance(CompiledAdmittance):
         self._tank_min_seen_j = self._tank_j
         self._p_filt = 0.0
         self._p_rate = 0.0
-        self.last_balance = TankStep(0.0, 0.0, 0.0, 0.0)
+        self._balance = (0.0, 0.0, 0.0, 0.0)  # (the present class's last_balance reads it)
         self._rail: FloatArray | None = None
         self._last_scale = np.ones(3)
         self._window: deque[tuple[float, float]] = deque()  # (h, λ) of the last level_window_s
@@ -154,6 +154,6 @@ class VariableAdmittance(CompiledAdmittance):
         self._tank_min_seen_j = min(self._tank_min_seen_j, self._tank_j)
         self._last_scale = s
         admittance.set_base_twist(w1)
-        self.last_balance = balance
+        self._balance = (balance.port_j, balance.harvest_j, balance.injection_j, balance.kinetic_j)
         res.twist_base_des = w1
         return res
