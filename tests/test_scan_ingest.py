@@ -193,5 +193,62 @@ def test_the_node_core_ingests_after_the_commands_before_it_reports(model) -> No
 
 def test_the_mode_is_a_checked_choice() -> None:
     assert ObstacleParams().scan_ingest == "in_cycle"  # the default: the thesis' order
+    assert ObstacleParams(scan_ingest="worker").scan_ingest == "worker"
     with pytest.raises(ParameterError, match="scan_ingest"):
         ObstacleParams(scan_ingest="later")
+
+
+def test_the_worker_gives_the_commands_and_the_points_of_after_commands_to_the_bit(model) -> None:
+    """``scan_ingest = worker``: ``ingest_pending`` hands the scans to a background thread and the
+    next step waits for it, so every command and the obstacle points after each wait are
+    ``after_commands``'s; the caller's own work overlaps the ingest (here a busy wait)."""
+    worker = Controller(_params("worker"), robot_model=model)
+    deferred = Controller(_params("after_commands"), robot_model=model)
+    bench = _bench(model)
+    handed = 0
+    try:
+        for k in range(90):
+            inputs = bench.inputs(with_scan=_with_scan(k))
+            cw, cd = worker.step(inputs, DT), deferred.step(inputs, DT)
+            assert _same(cw, cd), k
+            assert cw.status.code == cd.status.code, k
+            worker.ingest_pending()
+            handed += worker._worker is not None and worker._worker.busy
+            deferred.ingest_pending()
+            sum(i * 0.5 for i in range(2000))  # the caller goes on meanwhile
+            worker.wait_for_ingest()
+            np.testing.assert_array_equal(worker.obstacles.points_odom, deferred.obstacles.points_odom)
+            np.testing.assert_array_equal(worker._filter_points_odom, deferred._filter_points_odom)
+            bench.apply(TWIST, np.zeros(6), DT)
+        assert not cw.status.is_fault and len(worker.obstacles.points_odom) > 20
+        assert handed > 10  # the ingest ran in the thread, beside the caller
+        worker.reset()  # waits for the worker, then forgets
+        assert len(worker.obstacles.points_odom) == 0
+    finally:
+        worker.close()
+        deferred.close()
+    assert worker._worker is None  # closed: the thread is gone
+
+
+def test_a_failing_ingest_in_the_worker_stops_the_next_cycle(model, monkeypatch) -> None:
+    c = Controller(_params("worker"), robot_model=model)
+    bench = _bench(model)
+    try:
+        for k in range(20):
+            c.step(bench.inputs(with_scan=_with_scan(k)), DT)
+            c.ingest_pending()
+            bench.apply(TWIST, np.zeros(6), DT)
+
+        def broken(*args, **kwargs):
+            raise FloatingPointError("injected failure of the ingest")
+
+        monkeypatch.setattr(c.obstacles, "ingest_scans", broken)
+        assert c.step(bench.inputs(with_scan=True), DT).status.code == StatusCode.OK
+        c.ingest_pending()  # never raises: the failure is the next cycle's fault
+        bench.apply(TWIST, np.zeros(6), DT)
+        cmd = c.step(bench.inputs(with_scan=False), DT)
+        assert cmd.status.code == StatusCode.INVALID_INPUT and cmd.status.inputs == ("controller",)
+        assert "scan ingest failed: FloatingPointError" in cmd.status.message
+        assert len(c.obstacles.points_odom) == 0
+    finally:
+        c.close()

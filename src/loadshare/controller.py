@@ -22,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
+import weakref
 from collections.abc import Callable
 
 import numpy as np
@@ -33,6 +34,7 @@ from loadshare.costmap import Costmap
 from loadshare.errors import InputError, ParameterError
 from loadshare.footprint import footprint_half_extents
 from loadshare.ik import TaskPriorityIK
+from loadshare.ingest_worker import IngestWorker
 from loadshare.input_check import InputFault, check_inputs, finite_float
 from loadshare.io_types import (
     ControllerCommands,
@@ -125,8 +127,12 @@ class Controller:
         self._scan_points_odom: dict[str, FloatArray] = {}
         self._filter_points_odom: FloatArray = no_points()
         # obstacle.scan_ingest = after_commands: the last cycle's scans, ingested by
-        # ingest_pending() (or first thing in the next step); a failure there, reported next cycle
-        self._defer_scans = self.params.obstacle.scan_ingest == "after_commands"
+        # ingest_pending() (or first thing in the next step); a failure there, reported next cycle.
+        # worker: ingest_pending() hands them to a background thread (started at its first use),
+        # which everything that reads or forgets the obstacles waits for (_wait_for_ingest).
+        self._defer_scans = self.params.obstacle.scan_ingest in ("after_commands", "worker")
+        self._in_worker = self.params.obstacle.scan_ingest == "worker"
+        self._worker: IngestWorker | None = None
         self._pending_scans: tuple[ControllerInputs, list[InputFault], FloatArray | None] | None = None
         self._deferred_fault: InputFault | None = None
         # The obstacle model by name (obstacles/registry.py); the safety filter reads its points.
@@ -169,10 +175,16 @@ class Controller:
         """The obstacle model's local costmap (the thesis force reads it): with
         ``costmap.map_latency_cycles = 1`` (default) the map of the scans up to the previous cycle
         (:mod:`loadshare.costmap.updater`)."""
+        self._wait_for_ingest()
         return self.obstacles.costmap
 
     def close(self) -> None:
-        """Stop the costmap's update thread (also done when the controller is garbage-collected)."""
+        """Stop the costmap's update thread and the scan ingest's worker (also done when the
+        controller is garbage-collected)."""
+        self._wait_for_ingest()
+        if self._worker is not None:
+            self._worker.close()
+            self._worker = None
         self.obstacles.close()
 
     # ------------------------------------------------------------------ requests
@@ -218,6 +230,7 @@ class Controller:
         Kept: the F/T bias, the enable flag, and the last command (the limits keep holding against
         what was last commanded, so a reset never makes the command jump).
         """
+        self._wait_for_ingest()
         self.admittance.reset()
         if self.variable is not None:
             self.variable.reset()
@@ -290,7 +303,8 @@ class Controller:
             dt = self.params.dt_s  # a broken clock is not a reason to integrate garbage
         dt_used = min(max(dt, self.params.admittance.dt_min_s), self.params.admittance.dt_max_s)
         self._cycle_q_arm = None  # this cycle's valid joint measurement, once checked
-        self.ingest_pending()  # the previous cycle's scans, when its caller did not
+        self._wait_for_ingest()  # (scan_ingest = worker) the previous cycle's scans are in
+        self._ingest_now()  # the previous cycle's scans, when its caller did not hand them on
         try:
             return self._cycle(inputs, dt, dt_used)
         except Exception as exc:  # every failure inside the cycle is a fault
@@ -298,23 +312,54 @@ class Controller:
 
     def ingest_pending(self) -> None:
         """With ``obstacle.scan_ingest = after_commands``: feed the last step's new scans to the
-        obstacle model and the safety layer now, after its commands went out.
+        obstacle model and the safety layer now, after its commands went out. With ``worker``:
+        hand them to the ingest's background thread and return at once; the next :meth:`step`
+        (and :meth:`reset`, :attr:`costmap`, :meth:`close`, :meth:`wait_for_ingest`) waits for it,
+        so the results are ``after_commands``'s to the bit.
 
-        A ROS node calls it right after publishing; otherwise the next :meth:`step` calls it
-        first, so no scan is lost and the result is the same. Nothing to do: returns at once
-        (always so with ``in_cycle``). Never raises: a failure forgets the obstacles, as a
-        failure inside the cycle does, and the next step stops with it named.
+        A ROS node calls it right after publishing; otherwise the next :meth:`step` runs it first,
+        so no scan is lost and the result is the same. Nothing to do: returns at once (always so
+        with ``in_cycle``). Never raises: a failure forgets the obstacles, as a failure inside the
+        cycle does, and the next step stops with it named.
         """
+        if self._pending_scans is None:
+            return
+        if not self._in_worker:
+            self._ingest_now()
+            return
+        if self._worker is None:
+            self._worker = IngestWorker()
+            weakref.finalize(self, self._worker.close)
+        self._worker.submit(self._ingest_now)
+
+    def wait_for_ingest(self) -> None:
+        """Return once a scan ingest handed to the worker (``scan_ingest = worker``) is done: after
+        it the obstacle model (``obstacles``) and the safety layer's points may be read."""
+        self._wait_for_ingest()
+
+    def _wait_for_ingest(self) -> None:
+        if self._worker is not None:
+            try:
+                self._worker.wait()
+            except Exception as exc:  # (the job never raises; should it, the next step stops)
+                self._note_ingest_failure(exc)
+
+    def _ingest_now(self) -> None:
+        """The pending scans into the model, here and now (never raises)."""
         pending, self._pending_scans = self._pending_scans, None
         if pending is None:
             return
         try:
             self._ingest_scans(*pending)
         except Exception as exc:
-            message = " ".join(f"scan ingest failed: {type(exc).__name__}: {exc}".split())
-            self._deferred_fault = InputFault(StatusCode.INVALID_INPUT, "controller", message[:300])
-            with contextlib.suppress(Exception):
-                self._forget_obstacles()
+            self._note_ingest_failure(exc)
+
+    def _note_ingest_failure(self, exc: Exception) -> None:
+        """A failed ingest: the obstacles are forgotten and the next step stops with it named."""
+        message = " ".join(f"scan ingest failed: {type(exc).__name__}: {exc}".split())
+        self._deferred_fault = InputFault(StatusCode.INVALID_INPUT, "controller", message[:300])
+        with contextlib.suppress(Exception):
+            self._forget_obstacles()
 
     def _forget_obstacles(self) -> None:
         """Forget the obstacle model's map and memory, the safety layer's fused scans and points."""

@@ -700,9 +700,11 @@ class ObstacleParams:
         "when a cycle's new scans reach the obstacle model and the safety layer: in_cycle (before "
         "that cycle's commands) or after_commands (after them, by Controller.ingest_pending or "
         "at the start of the next step: a scan acts one control period later, and a cycle that "
-        "brings one sends its commands without its cost; docs/ros.md)",
+        "brings one sends its commands without its cost; docs/ros.md) or worker (as "
+        "after_commands, the same results, with Controller.ingest_pending handing the scans to a "
+        "background thread that the next step waits for)",
         source="not in the thesis (issue 16)",
-        choices=("in_cycle", "after_commands"),
+        choices=("in_cycle", "after_commands", "worker"),
     )
 
     def __post_init__(self) -> None:

@@ -28,3 +28,8 @@ def test_the_node_counters_cover_the_measured_window_and_the_total_keeps_the_sta
     # clocks are read a few microseconds apart: 0.05 ms of slack)
     cpu, wall = out["ros_node_step_cpu_ms_p50_500"], out["ros_node_step_ms_p50_500"]
     assert 0 < cpu <= wall + 0.05
+    # the same counters of the node with obstacle.scan_ingest: worker, and its latency
+    w_cycles = out["ros_node_cycles_500_worker"]
+    assert 0 < w_cycles <= rate_hz * (duration_s + 0.2) + 2
+    assert 0 <= out["ros_node_overruns_500_worker"] <= w_cycles
+    assert out["ros_latency_worker_ms_p99"] >= out["ros_latency_worker_ms_p50"] > 0

@@ -1,10 +1,11 @@
 """ROS benchmark: WrenchStamped → cmd_vel latency on loopback; the loop's achieved rate and jitter.
 
-:func:`ros_latency` starts a private master and, one after the other, four ``loadshare_node``
+:func:`ros_latency` starts a private master and, one after the other, six ``loadshare_node``
 processes on the wall clock (no /clock), each with the shipped ``thing.yaml`` (the node as a user
 launches it) and its loop settings: ``trigger: wrench`` at 100 Hz (the FT sensor clocks the loop),
 the same with ``obstacle.scan_ingest: after_commands`` (the option that ingests a cycle's scans
-after its commands), ``trigger: timer`` at 100 Hz and at 500 Hz. A driver process (this module run as
+after its commands) and with ``worker`` (the same, in a background thread), ``trigger: timer`` at
+100 Hz and at 500 Hz, and at 500 Hz with ``worker``. A driver process (this module run as
 ``python -m loadshare.ros.bench --driver``) plays a robot standing still: FT wrench at 100 Hz,
 joint states and odometry at 100 Hz, a 1081-beam scan at 33 Hz, all stamped with the wall clock.
 It reports, per run:
@@ -51,20 +52,24 @@ def ros_latency(
     Returns:
         ``ros_latency_ms_p50``/``_p99`` (wrench-triggered loop),
         ``ros_latency_after_commands_ms_p50``/``_p99`` (the same with the scans ingested after
-        the commands), ``ros_latency_timer_ms_p50``/``_p99``
+        the commands), ``ros_latency_worker_ms_*`` (``scan_ingest: worker``: after the commands,
+        in the background thread), ``ros_latency_timer_ms_p50``/``_p99``
         (100 Hz timer), and per timer rate R: ``ros_loop_rate_hz_R``, ``ros_loop_jitter_ms_R``
         (std of the cmd_vel period at the subscriber), ``ros_loop_period_max_ms_R``,
         ``ros_node_step_ms_p50_R``/``_p99_R`` (the node's last 500 cycles, wall time) and
         ``ros_node_step_cpu_ms_p50_R``/``_p99_R`` (the control thread's CPU time over them),
         ``ros_node_overruns_R`` and
         ``ros_node_cycles_R`` (cycles longer than the period, and all cycles, within the measuring
-        window), ``ros_node_overruns_total_R`` (since the node started, its start-up included).
+        window), ``ros_node_overruns_total_R`` (since the node started, its start-up included);
+        for each rate above 100 Hz the same with ``scan_ingest: worker``, keys ending ``_R_worker``.
     """
     runs: list[tuple[str, float, str, str | None]] = [
         ("wrench", 100.0, "trigger", None),
         ("wrench", 100.0, "trigger_after_commands", "after_commands"),
+        ("wrench", 100.0, "trigger_worker", "worker"),
     ]
     runs += [("timer", float(r), f"timer_{r:g}", None) for r in rates_hz]
+    runs += [("timer", float(r), f"timer_{r:g}_worker", "worker") for r in rates_hz if r > 100.0]
     out: dict[str, Any] = {}
     with tempfile.TemporaryDirectory(prefix="loadshare-ros-bench-") as tmp:
         run_dir = Path(tmp)
@@ -81,8 +86,8 @@ def ros_latency(
                         res["latency_ms_p99"],
                     )
                     continue
-                r = f"{rate:g}"
-                if rate == 100.0:
+                r = f"{rate:g}" if ingest is None else f"{rate:g}_{ingest}"
+                if rate == 100.0 and ingest is None:
                     out["ros_latency_timer_ms_p50"] = res["latency_ms_p50"]
                     out["ros_latency_timer_ms_p99"] = res["latency_ms_p99"]
                 out[f"ros_loop_rate_hz_{r}"] = res["rate_hz"]

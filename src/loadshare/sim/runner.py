@@ -352,10 +352,17 @@ def run_scenario(
             t0 = time.perf_counter_ns()
             cmd = controller.step(inputs, step_dt)
             t1 = time.perf_counter_ns()
-            t_controller += (t1 - t0) * 1e-9
             sim.set_commands(
                 cmd.twist_base, cmd.joint_positions_target_rad, cmd.joint_velocities_radps
             )
+            # obstacle.scan_ingest = after_commands: the cycle's scans go in now, after its
+            # commands, as a ROS node does; worker: handed to its thread, beside the physics. Its
+            # time is the controller's (with the worker, only the hand-over; the wait for it is in
+            # the next step).
+            t2 = time.perf_counter_ns()
+            controller.ingest_pending()
+            t1 += time.perf_counter_ns() - t2
+            t_controller += (t1 - t0) * 1e-9
             q, qd = sim.arm_state()
             tw_abs, tw_rel, p_grasp, p_end, v_end = grasp.twists()
             cb, cbo = sim.clearances_m()

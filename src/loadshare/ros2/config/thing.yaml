@@ -16,6 +16,7 @@ watchdog:                      # an input older than its timeout stops base and 
 
 # obstacle: {scan_ingest: after_commands}   # a cycle's scans after its commands: cmd_vel leaves
 #   without their cost, they act one period later (docs/ros.md, "Scan ingest after the commands")
+# obstacle: {scan_ingest: worker}   # the same, the ingest in a background thread (docs/ros.md)
 
 ros:
   topics:
