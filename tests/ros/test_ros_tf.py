@@ -83,7 +83,22 @@ def test_sim_launch_resolves_every_frame_any_message_names_and_matches_the_urdf_
     scenario = tmp_path / "tf_frontal.yaml"
     scenario.write_text(SCENARIO)
     buffer = tf2_ros.Buffer(cache_time=rospy.Duration(60.0))
-    listener = tf2_ros.TransformListener(buffer)
+    # The buffer is fed by hand, not by a tf2_ros.TransformListener: the listener clears its buffer
+    # when this process's ROS clock jumps back, and the shared master's /clock still stood at the
+    # end of an earlier test's run when this one started (CI: "Detected jump back in time of
+    # 18.98 s. Clearing TF buffer", then odom -> ft_sensor missing).
+
+    def feed(static: bool) -> Any:
+        def cb(msg: Any) -> None:
+            for t in msg.transforms:
+                if static:
+                    buffer.set_transform_static(t, "test")
+                else:
+                    buffer.set_transform(t, "test")
+        return cb
+
+    feeds = [rospy.Subscriber("/tf", TFMessage, feed(False), queue_size=1000),
+             rospy.Subscriber("/tf_static", TFMessage, feed(True), queue_size=100)]
     lock = threading.Lock()
     named: dict[str, tuple[str, Any]] = {}  # frame -> (topic, a stamp it was named at)
     joints: list[JointState] = []
@@ -149,5 +164,6 @@ def test_sim_launch_resolves_every_frame_any_message_names_and_matches_the_urdf_
     finally:
         for s in subs:
             s.unregister()
-        del listener
+        for f in feeds:
+            f.unregister()
         stop_process(launch)
