@@ -1,4 +1,5 @@
-"""Compiled (numba) Python ``math`` functions whose numba builtins round otherwise.
+"""Compiled (numba) Python ``math`` functions whose numba builtins round otherwise, and Python's
+``min`` and ``max`` of two floats.
 
 ``math.hypot`` in CPython is not the C library's ``hypot``: since Python 3.8 it computes the norm
 with lossless scaling, exact squares and a final differential correction (``vector_norm`` in
@@ -70,3 +71,16 @@ def hypot(x: float, y: float) -> float:  # pragma: no cover (compiled)
     frac1 += lo
     h += (csum - 1.0 + (frac1 + frac2)) / (2.0 * h)  # the differential correction
     return post * (h / scale)
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def py_max(a: float, b: float) -> float:  # pragma: no cover (compiled)
+    """Python's ``max(a, b)`` of two floats: ``a`` unless ``b > a`` (its rule for NaN and for
+    signed zeros too; numba's ``max`` need not keep them)."""
+    return b if b > a else a
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def py_min(a: float, b: float) -> float:  # pragma: no cover (compiled)
+    """Python's ``min(a, b)`` of two floats: ``a`` unless ``b < a``."""
+    return b if b < a else a

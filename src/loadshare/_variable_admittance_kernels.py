@@ -10,7 +10,7 @@ import numba
 import numpy as np
 
 from loadshare._admittance_kernels import propagate
-from loadshare._exact_math_kernels import hypot
+from loadshare._exact_math_kernels import hypot, py_max, py_min
 from loadshare.arrays import FloatArray
 
 
@@ -220,29 +220,17 @@ LAW_SIZE = 15
 _RESUM_STEPS = 4096  # the long window's running sums are summed afresh this often
 
 
-@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _max(a: float, b: float) -> float:  # pragma: no cover (compiled)
-    """Python's ``max(a, b)`` (``a`` unless ``b > a``: its NaN rule too)."""
-    return b if b > a else a
-
-
-@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _min(a: float, b: float) -> float:  # pragma: no cover (compiled)
-    """Python's ``min(a, b)`` (``a`` unless ``b < a``)."""
-    return b if b < a else a
-
-
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def fall_drive_kernel(along_n: float, power_rate_wps: float, engage_force_n: float,
                       power_rate_tolerance_wps: float) -> float:  # pragma: no cover (compiled)
     """``variable_admittance.fall_drive``: g ∈ [0, 1], the share of the full fall rate."""
     if engage_force_n > 0:
-        pull = _min(1.0, _max(0.0, 2.0 * along_n / engage_force_n - 1.0))
+        pull = py_min(1.0, py_max(0.0, 2.0 * along_n / engage_force_n - 1.0))
     else:
         pull = 1.0 if along_n > 0.0 else 0.0
     tol = power_rate_tolerance_wps
     no_fall = 1.0 if power_rate_wps >= 0 else 0.0
-    easing = _min(1.0, _max(0.0, 2.0 + power_rate_wps / tol)) if tol > 0 else no_fall
+    easing = py_min(1.0, py_max(0.0, 2.0 + power_rate_wps / tol)) if tol > 0 else no_fall
     return pull * easing
 
 
@@ -255,13 +243,13 @@ def obstacle_level_kernel(has_obs: bool, fx: float, fy: float, tz: float, has_cl
     level = 0.0
     if has_clearance:
         if band_m > 0.0:
-            level = _min(1.0, _max(0.0, (d_on_m + band_m - clearance_m) / band_m))
+            level = py_min(1.0, py_max(0.0, (d_on_m + band_m - clearance_m) / band_m))
         elif clearance_m < d_on_m:
             level = 1.0
     if has_obs:
-        force = _max(hypot(fx, fy), abs(tz) / 0.5)
+        force = py_max(hypot(fx, fy), abs(tz) / 0.5)
         if force_on_n > 0.0:
-            level = _max(level, _min(1.0, force / force_on_n))
+            level = py_max(level, py_min(1.0, force / force_on_n))
         elif force > 0.0:
             level = 1.0
     return level
@@ -282,13 +270,13 @@ def schedule_kernel(state: FloatArray, law: FloatArray, fx: float, fy: float, wx
     along = power / speed if speed > 0.0 else 0.0
     lam_prev = state[S_LAM]
     if speed < law[L_MIN_SPEED] or along <= -law[L_RELEASE]:
-        lam = _min(1.0, lam_prev + h / law[L_RISE])
+        lam = py_min(1.0, lam_prev + h / law[L_RISE])
     else:
         g = fall_drive_kernel(along, state[S_P_RATE], law[L_ENGAGE], law[L_RATE_TOL])
-        lam = _max(0.0, lam_prev - g * h / law[L_FALL])
+        lam = py_max(0.0, lam_prev - g * h / law[L_FALL])
     lam_obs = obstacle_level_kernel(has_obs, ox, oy, oz, has_clearance, clearance_m,
                                     law[L_OBS_CLEAR], law[L_OBS_BAND], law[L_OBS_FORCE])
-    state[S_LAM] = _max(lam, _min(lam_obs, lam_prev + h / law[L_RISE]))
+    state[S_LAM] = py_max(lam, py_min(lam_obs, lam_prev + h / law[L_RISE]))
     return state[S_LAM]
 
 
@@ -361,7 +349,7 @@ def smooth_kernel(state: FloatArray, window: FloatArray, law: FloatArray, lam: f
         level_sum += window[i, 0] * window[i, 1]
     short = level_sum / weight
     long = state[S_SUM_HL] / state[S_SUM_H]
-    state[S_APPLIED] = short if long - short <= 1e-12 else _min(1.0, long)
+    state[S_APPLIED] = short if long - short <= 1e-12 else py_min(1.0, long)
     return state[S_APPLIED]
 
 
@@ -400,8 +388,8 @@ def law_step(state: FloatArray, window: FloatArray, law: FloatArray, fx: float, 
         window[0, 0] = h
         window[0, 1] = 1.0
         resum_kernel(state, window)
-    state[S_TANK] = _min(law[L_TANK_MAX], state[S_TANK] + harvest - injection)
-    state[S_TANK_MIN_SEEN] = _min(state[S_TANK_MIN_SEEN], state[S_TANK])
+    state[S_TANK] = py_min(law[L_TANK_MAX], state[S_TANK] + harvest - injection)
+    state[S_TANK_MIN_SEEN] = py_min(state[S_TANK_MIN_SEEN], state[S_TANK])
     return w1, s, port, harvest, injection, kinetic, refused, light
 
 

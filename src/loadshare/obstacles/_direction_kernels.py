@@ -17,6 +17,7 @@ import numpy as np
 
 from loadshare._blas_kernels import dot2_row, points_from_frame
 from loadshare.io_types import FloatArray
+from loadshare.obstacles._field_kernels import step_period
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -376,13 +377,11 @@ def proposal_step_at(state: FloatArray, law: FloatArray, geometry: FloatArray, x
                      corners: FloatArray, board_local: FloatArray, has_board: bool, bx: float,
                      by: float, byaw: float
                      ) -> tuple[float, float, float, float, float, float]:  # pragma: no cover
-    """:func:`proposal_step` as ``DirectionProposal._proposal`` calls it: the period clamped to
-    [0, 0.1] s (0 when not finite), the board used when the geometry includes it and
-    ``has_board`` (else its pose is zero), the constants read from ``geometry`` (``G_*``)."""
-    dt = 0.0
-    if math.isfinite(dt_s):
-        dt = 0.0 if dt_s < 0.0 else dt_s  # Python's min(max(dt_s, 0.0), 0.1)
-        dt = 0.1 if dt > 0.1 else dt
+    """:func:`proposal_step` as ``DirectionProposal._proposal`` calls it: the period of
+    :func:`~loadshare.obstacles._field_kernels.step_period`, the board used when the geometry
+    includes it and ``has_board`` (else its pose is zero), the constants read from ``geometry``
+    (``G_*``)."""
+    dt = step_period(dt_s)
     with_board = geometry[G_INCLUDE_BOARD] != 0.0 and has_board
     if not with_board:
         bx = by = byaw = 0.0

@@ -17,6 +17,7 @@ import numba
 import numpy as np
 
 from loadshare._blas_kernels import pairwise_sum, vector_by_matrix, vector_dot
+from loadshare._exact_math_kernels import py_max, py_min
 from loadshare.footprint import rectangle_sd_local
 from loadshare.io_types import FloatArray
 
@@ -241,15 +242,10 @@ F_SIZE = 14
 
 
 @numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _py_max(a: float, b: float) -> float:  # pragma: no cover (compiled)
-    """Python's ``max(a, b)`` of two floats: ``b`` only when ``b > a`` (signed zeros as Python)."""
-    return b if b > a else a
-
-
-@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _py_min(a: float, b: float) -> float:  # pragma: no cover (compiled)
-    """Python's ``min(a, b)`` of two floats: ``b`` only when ``b < a``."""
-    return b if b < a else a
+def step_period(dt_s: float) -> float:  # pragma: no cover (compiled)
+    """The field model's period of one control step: ``dt_s`` clamped to [0, 0.1] s, 0 when not
+    finite (Python's ``min(max(dt_s, 0.0), 0.1)``, as the field and the proposal take it)."""
+    return py_min(py_max(dt_s, 0.0), 0.1) if math.isfinite(dt_s) else 0.0
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -259,14 +255,14 @@ def filter_output(filt: FloatArray, raw0: float, raw1: float, raw2: float, dt_s:
     """The field's output filter on the raw wrench, in place: ``filt[:3]`` the low-pass state,
     ``filt[3:]`` the output after the rate limit, per axis (a rate of 0 disables its limit); the
     period ``dt_s`` clamped to [0, 0.1] s (0 when not finite)."""
-    dt = _py_min(_py_max(dt_s, 0.0), 0.1) if math.isfinite(dt_s) else 0.0
+    dt = step_period(dt_s)
     alpha = 1.0 if lowpass_hz <= 0.0 else 1.0 - math.exp(-2.0 * math.pi * lowpass_hz * dt)
     for i in range(3):
         raw = raw0 if i == 0 else (raw1 if i == 1 else raw2)
         rate = rate_torque if i == 2 else rate_force
         filt[i] = filt[i] + alpha * (raw - filt[i])
         step = rate * dt if rate > 0.0 else math.inf
-        filt[3 + i] = filt[3 + i] + _py_min(_py_max(filt[i] - filt[3 + i], -step), step)
+        filt[3 + i] = filt[3 + i] + py_min(py_max(filt[i] - filt[3 + i], -step), step)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
