@@ -131,16 +131,18 @@ def test_a_pending_ingest_nobody_called_runs_first_in_the_next_step(model) -> No
         left.close()
 
 
+@pytest.mark.parametrize("mode", ["after_commands", "worker"])
 def test_a_deferred_ingest_that_fails_forgets_the_obstacles_and_stops_the_next_cycle(
-    model, monkeypatch
+    model, monkeypatch, mode: str
 ) -> None:
-    c = Controller(_params("after_commands"), robot_model=model)
+    c = Controller(_params(mode), robot_model=model)
     bench = _bench(model)
     try:
         for k in range(30):
             c.step(bench.inputs(with_scan=_with_scan(k)), DT)
             c.ingest_pending()
             bench.apply(TWIST, np.zeros(6), DT)
+        c.wait_for_ingest()
         assert len(c.obstacles.points_odom) > 0
 
         def broken(*args, **kwargs):
@@ -150,6 +152,7 @@ def test_a_deferred_ingest_that_fails_forgets_the_obstacles_and_stops_the_next_c
         cmd = c.step(bench.inputs(with_scan=True), DT)
         assert cmd.status.code == StatusCode.OK  # this cycle's commands went out before it
         c.ingest_pending()  # never raises
+        c.wait_for_ingest()  # (worker: the failure happened in its thread)
         assert len(c.obstacles.points_odom) == 0  # forgotten, as a failed cycle forgets them
         monkeypatch.undo()
         bench.apply(TWIST, np.zeros(6), DT)
@@ -160,6 +163,7 @@ def test_a_deferred_ingest_that_fails_forgets_the_obstacles_and_stops_the_next_c
             bench.apply(TWIST, np.zeros(6), DT)
             cmd = c.step(bench.inputs(with_scan=True), DT)
             c.ingest_pending()
+        c.wait_for_ingest()
         assert cmd.status.code == StatusCode.OK and len(c.obstacles.points_odom) > 0
     finally:
         c.close()
@@ -229,26 +233,3 @@ def test_the_worker_gives_the_commands_and_the_points_of_after_commands_to_the_b
         deferred.close()
     assert worker._worker is None  # closed: the thread is gone
 
-
-def test_a_failing_ingest_in_the_worker_stops_the_next_cycle(model, monkeypatch) -> None:
-    c = Controller(_params("worker"), robot_model=model)
-    bench = _bench(model)
-    try:
-        for k in range(20):
-            c.step(bench.inputs(with_scan=_with_scan(k)), DT)
-            c.ingest_pending()
-            bench.apply(TWIST, np.zeros(6), DT)
-
-        def broken(*args, **kwargs):
-            raise FloatingPointError("injected failure of the ingest")
-
-        monkeypatch.setattr(c.obstacles, "ingest_scans", broken)
-        assert c.step(bench.inputs(with_scan=True), DT).status.code == StatusCode.OK
-        c.ingest_pending()  # never raises: the failure is the next cycle's fault
-        bench.apply(TWIST, np.zeros(6), DT)
-        cmd = c.step(bench.inputs(with_scan=False), DT)
-        assert cmd.status.code == StatusCode.INVALID_INPUT and cmd.status.inputs == ("controller",)
-        assert "scan ingest failed: FloatingPointError" in cmd.status.message
-        assert len(c.obstacles.points_odom) == 0
-    finally:
-        c.close()

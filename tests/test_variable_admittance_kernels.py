@@ -34,6 +34,30 @@ def _assert_same_step(ours: object, ref: object, a: object, b: object, k: int) -
     np.testing.assert_array_equal(ours.damping_base, ref.damping_base)  # type: ignore[attr-defined]
 
 
+def _law_inputs(rng: np.random.Generator, n: int, every: int, dts: list[float],
+                signed_zeros: bool = False):
+    """``n`` steps' inputs of the law (wrench, F_obs, dt, pose or None, twist or None,
+    clearance or None), the pull redrawn every ``every`` steps (a push now and then: the rail),
+    the pose drifting; with ``signed_zeros`` an F_obs of (−0.0, 0.0, −0.0) now and then."""
+    pose = np.zeros(3)
+    f = rng.normal(0.0, 10.0, 6)
+    for k in range(n):
+        if k % every == 0:
+            f = rng.normal(0.0, 10.0, 6) * rng.uniform(0.0, 2.0)
+            if rng.uniform() < 0.3:
+                f[0] = -abs(f[0]) - 5.0  # a push (the rail)
+        wrench = f + rng.normal(0.0, 0.5, 6)
+        wrench_obs = rng.normal(0.0, 3.0, 3) * (rng.uniform() < 0.3)
+        if signed_zeros and rng.uniform() < 0.2:
+            wrench_obs = np.array([-0.0, 0.0, -0.0])
+        clearance = None if rng.uniform() < 0.2 else float(rng.uniform(0.0, 1.0))
+        dt = dts[0] if rng.uniform() < 0.8 else float(rng.choice(dts[1:]))
+        twist = None if rng.uniform() < 0.2 else rng.normal(0.0, 0.5, 3)
+        with_pose = rng.uniform() < 0.9
+        yield k, (wrench, wrench_obs, dt, pose if with_pose else None, twist, clearance)
+        pose = pose + np.concatenate([rng.normal(0.0, 0.01, 2), rng.normal(0.0, 0.01, 1)])
+
+
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("case", range(len(CASES)))
 def test_the_scalar_law_equals_the_numpy_reference_to_the_bit(seed: int, case: int) -> None:
@@ -46,24 +70,10 @@ def test_the_scalar_law_equals_the_numpy_reference_to_the_bit(seed: int, case: i
         params = dataclasses.replace(params, damping_base=(20.0, 10.0, 0.0, 0.0, 0.0, 4.0))
     ours, ref = VariableAdmittance(params), ReferenceAdmittance(params)
     adm_ours, adm_ref = TwoMassAdmittance(params), TwoMassAdmittance(params)
-    pose = np.zeros(3)
-    f = rng.normal(0.0, 10.0, 6)
-    for k in range(600):
-        if k % 40 == 0:
-            f = rng.normal(0.0, 10.0, 6) * rng.uniform(0.0, 2.0)
-            if rng.uniform() < 0.3:
-                f[0] = -abs(f[0]) - 5.0  # a push (the rail)
-        wrench = f + rng.normal(0.0, 0.5, 6)
-        wrench_obs = rng.normal(0.0, 3.0, 3) * (rng.uniform() < 0.3)
-        clearance = None if rng.uniform() < 0.2 else float(rng.uniform(0.0, 1.0))
-        dt = 0.01 if rng.uniform() < 0.8 else float(rng.choice([0.005, 0.008, 0.012, 0.02]))
-        twist = None if rng.uniform() < 0.2 else rng.normal(0.0, 0.5, 3)
-        with_pose = rng.uniform() < 0.9
-        inputs = (wrench, wrench_obs, dt, pose if with_pose else None, twist, clearance)
+    for k, inputs in _law_inputs(rng, 600, 40, [0.01, 0.005, 0.008, 0.012, 0.02]):
         _assert_same_step(ours, ref, ours.step(adm_ours, *inputs), ref.step(adm_ref, *inputs), k)
         np.testing.assert_array_equal(adm_ours.state.twist_base, adm_ref.state.twist_base)
         np.testing.assert_array_equal(adm_ours.state.x_error, adm_ref.state.x_error)
-        pose = pose + np.concatenate([rng.normal(0.0, 0.01, 2), rng.normal(0.0, 0.01, 1)])
 
 
 def test_the_per_axis_integrals_equal_the_numpy_reference_to_the_bit() -> None:
@@ -141,24 +151,11 @@ def test_the_one_compiled_call_equals_the_step_call_by_call(seed: int, case: int
     params = AdmittanceParams(variable=VariableAdmittanceParams(**CASES[case]))  # type: ignore[arg-type]
     ours, ref = VariableAdmittance(params), VariableAdmittance(params)
     adm_ours, adm_ref = TwoMassAdmittance(params), TwoMassAdmittance(params)
-    pose = np.zeros(3)
-    f = rng.normal(0.0, 10.0, 6)
     on_rail = 0
-    for k in range(800):
-        if k % 50 == 0:
-            f = rng.normal(0.0, 10.0, 6) * rng.uniform(0.0, 2.0)
-            if rng.uniform() < 0.3:
-                f[0] = -abs(f[0]) - 5.0  # a push (the rail)
-        wrench = f + rng.normal(0.0, 0.5, 6)
-        wrench_obs = rng.normal(0.0, 3.0, 3) * (rng.uniform() < 0.3)
-        if rng.uniform() < 0.2:
-            wrench_obs = np.array([-0.0, 0.0, -0.0])
-        clearance = None if rng.uniform() < 0.2 else float(rng.uniform(0.0, 1.0))
-        dt = 0.01 if rng.uniform() < 0.8 else float(rng.choice([0.0005, 0.005, 0.012, 0.5]))
-        twist = None if rng.uniform() < 0.2 else rng.normal(0.0, 0.5, 3)
-        with_pose = rng.uniform() < 0.9
-        args = (wrench, wrench_obs, dt, pose if with_pose else None,
-                None if twist is None else twist.copy(), clearance)
+    for k, inputs in _law_inputs(rng, 800, 50, [0.01, 0.0005, 0.005, 0.012, 0.5],
+                                 signed_zeros=True):
+        wrench, wrench_obs, dt, pose, twist, clearance = inputs
+        args = (wrench, wrench_obs, dt, pose, None if twist is None else twist.copy(), clearance)
         a = ours._step_compiled(adm_ours, *args)
         b = ref._step_in_python(adm_ref, *args)
         _assert_same_step(ours, ref, a, b, k)
@@ -167,10 +164,8 @@ def test_the_one_compiled_call_equals_the_step_call_by_call(seed: int, case: int
         np.testing.assert_array_equal(ours._window, ref._window)
         np.testing.assert_array_equal(ours._state, ref._state)
         on_rail += ours.on_rail
-        pose = pose + np.concatenate([rng.normal(0.0, 0.01, 2), rng.normal(0.0, 0.01, 1)])
     if case == 2:  # the rail engages often: its wrench entered the compared steps
         assert on_rail > 20
-
 
 def test_a_step_that_is_not_finite_still_raises_as_the_admittance_does() -> None:
     """NaN inputs take the step call by call, whose checks raise (and the controller stops)."""
