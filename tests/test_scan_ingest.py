@@ -233,3 +233,28 @@ def test_the_worker_gives_the_commands_and_the_points_of_after_commands_to_the_b
         deferred.close()
     assert worker._worker is None  # closed: the thread is gone
 
+
+
+def test_a_worker_controller_left_unclosed_is_collected_and_its_thread_ends(model) -> None:
+    """The worker thread holds no reference to its controller between jobs: a controller nobody
+    closed is garbage-collected, and its finalizer ends the thread."""
+    import gc
+    import threading
+    import weakref
+
+    c = Controller(_params("worker"), robot_model=model)
+    bench = _bench(model)
+    for k in range(6):
+        c.step(bench.inputs(with_scan=_with_scan(k)), DT)
+        c.ingest_pending()
+        bench.apply(TWIST, np.zeros(6), DT)
+    c.wait_for_ingest()
+    assert c._worker is not None
+    thread = c._worker._thread
+    c.obstacles.close()  # (the costmap's own update thread; not what this test is about)
+    ref = weakref.ref(c)
+    del c
+    gc.collect()
+    assert ref() is None
+    thread.join(5.0)
+    assert not thread.is_alive() and thread not in threading.enumerate()

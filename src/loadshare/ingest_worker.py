@@ -68,6 +68,7 @@ class IngestWorker:
             except BaseException as exc:  # kept for wait(): a job's failure is never lost
                 self._error = exc
             finally:
+                job = None  # (a bound method keeps its object alive: not past its run)
                 with self._done:
                     self._pending -= 1
                     if self._pending == 0:
