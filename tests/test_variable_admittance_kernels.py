@@ -179,3 +179,22 @@ def test_a_step_that_is_not_finite_still_raises_as_the_admittance_does() -> None
         ours.step(adm, np.zeros(6), np.array([0.0, np.inf, 0.0]), 0.01, np.zeros(3))
     with pytest.raises(InputError, match="dt_s"):
         ours.step(adm, np.zeros(6), np.zeros(3), float("nan"), np.zeros(3))
+
+
+def test_a_pose_that_is_not_finite_leaves_the_state_as_the_step_call_by_call_does() -> None:
+    """A NaN pose with the rail engaged: the step raises on F_obs (the rail's NaN) as the admittance
+    does, and the admittance's state is left as it was (no NaN written into it)."""
+    from loadshare.errors import InputError
+
+    params = AdmittanceParams(variable=VariableAdmittanceParams(**CASES[2]))  # type: ignore[arg-type]
+    for path in ("step", "_step_in_python"):
+        law, adm = VariableAdmittance(params), TwoMassAdmittance(params)
+        pull = np.array([-8.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # a push: the rail engages while backing
+        for _ in range(200):
+            law.step(adm, pull, np.zeros(3), 0.01, np.zeros(3))
+        assert law.on_rail
+        before = adm.state_vector.copy()
+        with pytest.raises(InputError, match="wrench_obs"):
+            getattr(law, path)(adm, pull, np.zeros(3), 0.01, np.array([np.nan, 0.0, 0.0]),
+                               None, None)
+        np.testing.assert_array_equal(adm.state_vector, before)

@@ -496,10 +496,13 @@ class VariableAdmittance:
         f_ext = np.asarray(wrench_ext, dtype=np.float64)
         obs = np.asarray(wrench_obs, dtype=np.float64)  # (the law reads F_obs without the rail)
         v_meas = None if twist_measured is None else np.asarray(twist_measured, dtype=np.float64)
+        pose = None if pose_odom is None else np.asarray(pose_odom, dtype=np.float64)
+        # (a finite pose and F_ext make a finite rail wrench: the compiled call's F_obs is checked)
         if (f_ext.shape == (6,) and obs.shape == (3,) and math.isfinite(dt_s)
                 and math.isfinite(sum(f_ext.tolist()) + sum(obs.tolist()))
+                and (pose is None or (pose.shape == (3,) and math.isfinite(sum(pose.tolist()))))
                 and (v_meas is None or (v_meas.ndim == 1 and v_meas.shape[0] >= 2))):
-            return self._step_compiled(admittance, f_ext, obs, dt_s, pose_odom, v_meas, clearance_m)
+            return self._step_compiled(admittance, f_ext, obs, dt_s, pose, v_meas, clearance_m)
         return self._step_in_python(admittance, f_ext, obs, dt_s, pose_odom, v_meas, clearance_m)
 
     def _step_in_python(self, admittance: TwoMassAdmittance, f_ext: FloatArray, obs: FloatArray,
@@ -534,8 +537,8 @@ class VariableAdmittance:
     def _step_compiled(self, admittance: TwoMassAdmittance, f_ext: FloatArray, obs: FloatArray,
                        dt_s: float, pose_odom: ArrayLike | None, v_meas: FloatArray | None,
                        clearance_m: float | None) -> AdmittanceResult:
-        """:meth:`step` with a finite (6,) F_ext, (3,) F_obs and ``dt_s``: the rail in Python, then
-        the constant-gain step, the law and the base twist in one compiled call
+        """:meth:`step` with a finite (6,) F_ext, (3,) F_obs, ``dt_s`` and pose: the rail in
+        Python, then the constant-gain step, the law and the base twist in one compiled call
         (:func:`~loadshare._variable_admittance_kernels.variable_step`), the same floats."""
         s0 = admittance.state_vector
         rail = _NO_RAIL
