@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from loadshare import _numpy_blas
+from loadshare.obstacles._field_kernels import field_step
 from loadshare.obstacles.field import ObstacleField
 from loadshare.params import FieldParams
 from reference.field_query import ObstacleField as ReferenceField
@@ -62,8 +63,8 @@ def test_compiled_field_equals_the_numpy_reference_to_the_bit(seed: int, overrid
 def test_the_compiled_sums_equal_numpys_sums_to_the_bit(seed: int) -> None:
     """``field_potential`` (the sums in the compiled call, by numpy's own BLAS functions) against
     ``_numpy_sums`` (numpy) on the same terms: every output equal to the bit, over scenes with up
-    to a few hundred pairs (the dot products are then the BLAS microkernel's); and the hot path's
-    ``query_checked`` (one call, ``field_step``) against ``query`` with its filter."""
+    to a few hundred pairs (the dot products are then the BLAS microkernel's); and the control
+    step's compiled field call (``field_step``) against ``query`` with its filter."""
     rng = np.random.default_rng(100 + seed)
     params = dataclasses.replace(FieldParams(), influence_m=0.6)  # many pairs within the cutoff
     compiled, summed, checked = ObstacleField(params), ObstacleField(params), ObstacleField(params)
@@ -85,7 +86,12 @@ def test_the_compiled_sums_equal_numpys_sums_to_the_bit(seed: int) -> None:
         qa, qb = compiled.query(pose, dt, with_board), summed.query(pose, dt, with_board)
         for f in dataclasses.fields(qa):
             np.testing.assert_array_equal(getattr(qa, f.name), getattr(qb, f.name), err_msg=f.name)
-        # the hot path's one compiled call (field_step): the same filtered wrench and clearance
-        wrench, clearance = checked.query_checked(pose, dt, with_board)
-        assert wrench == qb.wrench_obs.tolist() and clearance == qb.clearance_m
+        # the control step's compiled field call (field_step): the same filtered wrench and clearance
+        bx, by, byaw = (0.0, 0.0, 0.0) if with_board is None else with_board.tolist()
+        clear_base, clear_board = field_step(
+            checked._base_pts, checked._base_extra, checked._board_pts, checked._board_extra,
+            checked._consts, checked._filt, *pose.tolist(), with_board is not None, bx, by, byaw,
+            dt)
+        assert checked._filt[3:].tolist() == qb.wrench_obs.tolist()
+        assert min(clear_base, clear_board) == qb.clearance_m
     assert sum(k >= 32 for k in pairs) >= 20 and 0 in pairs

@@ -270,7 +270,7 @@ def field_step(base_pts: FloatArray, base_extra: FloatArray, board_pts: FloatArr
                board_extra: FloatArray, consts: FloatArray, filt: FloatArray, x: float, y: float,
                yaw: float, has_board: bool, bx: float, by: float, byaw: float, dt_s: float
                ) -> tuple[float, float]:  # pragma: no cover (compiled)
-    """One control step of the field on checked inputs (``ObstacleField.query_checked``): the
+    """One control step of the field on checked inputs (the floats of ``query_checked``): the
     potential's gradient (:func:`field_potential`) at the pose (x, y, yaw) with the board at
     (bx, by, byaw) in ``base_link`` (``has_board``), −∇U in ``base_link`` axes, then
     :func:`filter_output`. The filtered wrench is ``filt[3:]``.

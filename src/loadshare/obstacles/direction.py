@@ -235,8 +235,8 @@ class DirectionProposal:
         """One step on checked inputs: (fx, fy, obstacle ahead, face angle, shifts left and
         right); the state advances."""
         has_board = board_pose_base is not None
-        bx = by = byaw = 0.0
-        if has_board and self.params.include_board:
+        bx = by = byaw = 0.0  # (used only where the geometry includes the board: proposal_step_at)
+        if has_board:
             bx, by, byaw = (float(v) for v in np.asarray(board_pose_base, dtype=np.float64)[:3])
         # One compiled call (_direction_kernels.proposal_step_at): the pull direction and the speed
         # along it (the module docstring's step 1), the geometry ahead (the box of the base and

@@ -58,7 +58,6 @@ from loadshare.obstacles._field_kernels import (
     F_SIZE,
     F_TAU,
     field_potential,
-    field_step,
     field_terms,
     filter_output,
     select_points,
@@ -308,14 +307,6 @@ class ObstacleField:
         if not math.isfinite(total):
             f = self.query(pose_odom, dt_s, board_pose_base)
             return f.wrench_obs.tolist(), f.clearance_m
-        if self.compiled_sums:  # one compiled call: the same floats as _filtered_step
-            has_board = board_pose_base is not None
-            bx, by, byaw = board_pose_base.tolist() if board_pose_base is not None else (0.0,) * 3
-            x, y, yaw = pose_odom.tolist()
-            clear_base, clear_board = field_step(
-                self._base_pts, self._base_extra, self._board_pts, self._board_extra, self._consts,
-                self._filt, x, y, yaw, has_board, bx, by, byaw, float(dt_s))
-            return self._filt[3:].tolist(), min(clear_base, clear_board)
         output, _, _, _, clear_base, clear_board, _ = self._filtered_step(
             pose_odom, dt_s, board_pose_base)
         return list(output), min(clear_base, clear_board)
