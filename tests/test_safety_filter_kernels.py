@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from loadshare.params import LimitsParams, SafetyParams
+from loadshare.safety import _daqp_binding
 from loadshare.safety._filter_kernels import body_points
 from loadshare.safety.backup import backup_clearance, brake_once
 from loadshare.safety.filter import BodyRectangle, SafetyFilter
@@ -235,13 +236,20 @@ def test_the_qp_inputs_in_one_call_equal_the_numpy_glue_they_replaced() -> None:
             np.testing.assert_array_equal(x, y)
 
 
+@pytest.mark.parametrize("one_call", [True, False], ids=["one call", "daqp.solve between"])
 @pytest.mark.parametrize("seed", range(4))
-def test_the_two_compiled_calls_equal_the_python_path_they_replace(seed: int) -> None:
+def test_the_two_compiled_calls_equal_the_python_path_they_replace(
+    seed: int, one_call: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
     # From a previous command, filter_checked runs filter_prepare, daqp and filter_finish
-    # (_filter_step_kernels); the Python path it replaced (_filter_in_python, still the path of the
-    # first cycle and of the cases the compiled calls leave to it) gives every field to the bit.
+    # (_filter_step_kernels): in one compiled call where daqp's C solver is bound (filter_step),
+    # else two around daqp.solve. The Python path it replaced (_filter_in_python, still the path of
+    # the first cycle and of the cases the compiled calls leave to it) gives every field to the bit.
     # The scenes put points in front of fast requests so that most calls are changed (mostly by the QP); some need a
     # second re-choice or the least-violation QP, which the compiled calls hand back (None).
+    if one_call and not _daqp_binding.AVAILABLE:
+        pytest.skip("daqp's C solver is not bound here")
+    monkeypatch.setattr(_daqp_binding, "AVAILABLE", one_call)
     rng = np.random.default_rng(2000 + seed)
     outcomes = {"untouched": 0, "changed": 0, "handed back": 0}
     for scene in range(60):

@@ -30,6 +30,7 @@ from loadshare.safety._filter_kernels import (
     verify_command,
 )
 from loadshare.safety._limits_kernels import limited_base
+from loadshare.safety._qp_kernels import projection_by_daqp
 
 # the constants of one filter, one float64 array (what SafetyFilter.__init__ sets once)
 C_SPEED = 0  # limits.base_speed_mps
@@ -199,3 +200,40 @@ def filter_finish(solved: bool, z: FloatArray, lam: FloatArray, relaxed: bool, u
         stop = consts[C_STOP_SPEED]
         code = 2 if hypot(x, y) <= stop and abs(zz) * w2 <= stop else 1
     return True, u.copy(), feasible, n_active, verified, scale, reduction, code
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def filter_step(u_in: FloatArray, prev: FloatArray, pts: FloatArray, frames: FloatArray,
+                bodies: FloatArray, radius: float, dt: float, consts: FloatArray,
+                ints: NDArray[np.int64], bonus: FloatArray, poly_normals: FloatArray,
+                poly_rows: FloatArray, hard_rows_c: FloatArray, b_speed: FloatArray, W: FloatArray,
+                settings: NDArray[np.int64]
+                ) -> tuple[bool, FloatArray, FloatArray, float, float, float, int, int, int,
+                           bool]:  # pragma: no cover (compiled)
+    """:func:`filter_prepare`, daqp (its C solver, :func:`~._qp_kernels.projection_by_daqp`;
+    only where ``_daqp_binding.AVAILABLE``) and :func:`filter_finish` in one compiled call.
+
+    Returns:
+        (done: False for what the Python finishes (then nothing else is meaningful), the twist,
+        u_ref, scale, reduction, clearance, state code, active obstacle rows, rows' points,
+        feasible and verified).
+    """
+    (u_ref, clearance, seen, index, state, A, b, stage, qp_rows, vec,
+     relaxed) = filter_prepare(u_in, prev, pts, frames, bodies, radius, dt, consts, ints, bonus,
+                               poly_normals, poly_rows, hard_rows_c, b_speed, W)
+    n_points = state.shape[1]
+    if stage == STAGE_PYTHON:
+        return False, u_ref, u_ref, 0.0, 0.0, clearance, 0, 0, n_points, False
+    solved = False
+    z = np.zeros(3)
+    lam = np.zeros(0)
+    if stage == STAGE_QP:
+        n_all = qp_rows.shape[0]
+        solved, z, lam, _ = projection_by_daqp(vec[:3], qp_rows, vec[3:3 + n_all], settings)
+        if not solved:
+            return False, u_ref, u_ref, 0.0, 0.0, clearance, 0, 0, n_points, False
+    done, u, feasible, n_active, verified, scale, reduction, code = filter_finish(
+        solved, z, lam, relaxed, u_ref, A, b, state, index, prev, seen, bodies, radius, clearance,
+        dt, consts, ints, bonus, W)
+    return (done, u, u_ref, scale, reduction, clearance, code, n_active, n_points,
+            feasible and verified)

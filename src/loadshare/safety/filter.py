@@ -45,6 +45,7 @@ from loadshare.arrays import all_finite
 from loadshare.errors import InputError
 from loadshare.io_types import FloatArray, StatusCode
 from loadshare.params import LimitsParams, SafetyParams
+from loadshare.safety import _daqp_binding
 from loadshare.safety._filter_kernels import (
     bodies_table,
     gather_rows_in_frames,
@@ -61,6 +62,7 @@ from loadshare.safety._filter_step_kernels import (
     STAGE_QP,
     filter_finish,
     filter_prepare,
+    filter_step,
 )
 from loadshare.safety.backup import COARSE_SAMPLES, MAX_SAMPLES, MAX_STEPS
 from loadshare.safety.bounds import FACE_BONUS
@@ -327,7 +329,19 @@ class SafetyFilter:
                           prev: FloatArray) -> SafetyResult | None:
         """:meth:`_filter_in_python` of a finite ``u_in`` and ``prev`` in two compiled calls around
         daqp (:mod:`~loadshare.safety._filter_step_kernels`), the same floats to the bit; None for
-        what those calls leave to it (a second re-choice of the bounds, the least-violation QP)."""
+        what those calls leave to it (a second re-choice of the bounds, the least-violation QP).
+        Where daqp's C solver is bound (:data:`~loadshare.safety._daqp_binding.AVAILABLE`), the
+        two calls and daqp are one compiled call (``filter_step``)."""
+        if _daqp_binding.AVAILABLE:
+            (done, u, u_ref, scale, reduction, clearance, code, n_active, n_points,
+             ok) = filter_step(u_in, prev, pts, self._frames, self._bodies_table, self._radius,
+                               dt_s, self._consts, self._ints, FACE_BONUS, _POLY_NORMALS,
+                               _POLY_ROWS, _HARD_ROWS, self._b_speed, self._W,
+                               _daqp_binding.SETTINGS)
+            if not done:
+                return None
+            return SafetyResult(u, u_ref, scale, reduction, clearance, _STATES[code], n_active,
+                                n_points, ok)
         (u_ref, clearance, seen, index, state, A, b, stage, qp_rows, vec,
          relaxed) = filter_prepare(u_in, prev, pts, self._frames, self._bodies_table, self._radius,
                                    dt_s, self._consts, self._ints, FACE_BONUS, _POLY_NORMALS,

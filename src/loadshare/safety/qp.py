@@ -20,7 +20,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from loadshare.io_types import FloatArray
-from loadshare.safety._qp_kernels import daqp_inputs
+from loadshare.safety import _daqp_binding
+from loadshare.safety._qp_kernels import daqp_inputs, projection_by_daqp
 
 
 @dataclass(frozen=True)
@@ -78,15 +79,27 @@ def solve_prepared(f: FloatArray, A: FloatArray, upper: FloatArray
     """daqp on the inputs :func:`project_onto_polyhedron` prepares (``daqp_inputs``): the
     projection of ``−f`` onto ``{z : A z ≤ upper}`` without the checks and conversions.
 
+    Where daqp's C solver is bound (:data:`loadshare.safety._daqp_binding.AVAILABLE`) one compiled
+    call makes the call ``daqp.solve`` makes (:func:`~._qp_kernels.projection_by_daqp`), else
+    ``daqp.solve`` itself: the same floats either way.
+
     Args:
-        f: (n,) ``−z₀``, float64.
+        f: (n,) ``−z₀``, contiguous float64.
         A: (m, n) C-contiguous float64 rows (no zero row).
-        upper: (m,) bounds, float64, capped at 1e30.
+        upper: (m,) bounds, contiguous float64, capped at 1e30.
 
     Returns:
         (feasible, z (the solution; meaningless when infeasible), the (m,) Lagrange multipliers,
         iterations).
     """
+    if _daqp_binding.AVAILABLE:
+        return projection_by_daqp(f, A, upper, _daqp_binding.SETTINGS)
+    return solve_by_binding(f, A, upper)
+
+
+def solve_by_binding(f: FloatArray, A: FloatArray, upper: FloatArray
+                     ) -> tuple[bool, FloatArray, FloatArray, int]:
+    """:func:`solve_prepared` by daqp's Python binding (``daqp.solve``)."""
     H, lower, sense = _fixed_inputs(f.size, upper.size)
     x, _, flag, info = daqp.solve(H, f, A, upper, lower, sense)
     if flag < 1:
