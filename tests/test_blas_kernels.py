@@ -66,6 +66,25 @@ def test_the_planar_pose_of_a_product_equals_numpys_product_to_the_bit() -> None
         assert np.array_equal(np.array(planar_pose_of_product(A, B)), expected)
 
 
+def test_the_3x3_products_equal_numpys_to_the_bit() -> None:
+    """``A @ B`` and ``A @ T[:3, :3].T`` (T a 4×4 pose, as the controller's grasp error takes it)
+    over six decades of magnitude; the products written plainly differ on most inputs."""
+    from loadshare._blas_kernels import product3
+
+    rng = np.random.default_rng(45)
+    plain_differs = 0
+    for _ in range(3000):
+        A = rng.normal(size=(3, 3)) * 10.0 ** rng.uniform(-3, 3, (3, 3))
+        B = rng.normal(size=(3, 3)) * 10.0 ** rng.uniform(-3, 3, (3, 3))
+        T = rng.normal(size=(4, 4)) * 10.0 ** rng.uniform(-3, 3, (4, 4))
+        assert np.array_equal(product3(A, B, False), A @ B)
+        assert np.array_equal(product3(A, T, True), A @ T[:3, :3].T)
+        plain = np.array([[sum(A[i, k] * B[k, j] for k in range(3)) for j in range(3)]
+                          for i in range(3)])
+        plain_differs += not np.array_equal(plain, A @ B)
+    assert plain_differs > 1000
+
+
 def test_the_largest_row_excess_equals_numpys_max_of_the_product() -> None:
     from loadshare._blas_kernels import max_row_excess
 

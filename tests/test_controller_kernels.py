@@ -1,7 +1,9 @@
 """The controller's board-and-arm cover in one compiled call (issue 16, session 13) equals the code
 it replaced (tests/reference/controller_cover.py) to the bit: the filter's points in base_link, the
 partner's mask, the two rectangles and the safety filter's body table, on seeded random arm
-configurations, poses and point clouds (with points on the partner, none, and non-finite ones)."""
+configurations, poses and point clouds (with points on the partner, none, and non-finite ones).
+The desired grasp pose's error in one compiled call (session 16) equals its Python steps
+(``Controller._desired_pose_error_in_python``) to the bit."""
 
 from __future__ import annotations
 
@@ -11,7 +13,8 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from loadshare._controller_kernels import cover_board_and_arm
+from loadshare._controller_kernels import cover_board_and_arm, desired_pose_error
+from loadshare.errors import InputError
 from loadshare.controller import Controller
 from loadshare.params import ControllerParams
 from loadshare.safety.filter import BodyRectangle
@@ -98,3 +101,53 @@ def test_bodies_without_a_move_have_no_frame_and_the_radius_is_the_largest(
     assert sf._radius == radius == max(math.hypot(hx, hy), 0.5 + math.hypot(0.1, 0.1))
     sf.set_extra_bodies(())
     assert sf._frames.shape == (0, 7) and sf._bodies_table.shape == (1, 8)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_compiled_pose_error_equals_the_python_steps_to_the_bit(
+    seed: int, controller: Controller
+) -> None:
+    rng = np.random.default_rng(100 + seed)
+    model, safety = controller.robot_model, controller.params.safety
+    bounded = 0
+    for case in range(400):
+        q = model.nominal_arm_configuration() + rng.normal(0.0, 0.4, 6)
+        T_base_grasp = model.frame_pose_base(q, "grasp")
+        # X_error inside, near and beyond both workspace bounds; rates of either sign
+        x_error = np.concatenate([rng.normal(0.0, [0.05, 0.2, 0.5][case % 3], 3),
+                                  rng.normal(0.0, [0.1, 0.5, 1.5][case % 3], 3)])
+        twist = rng.normal(0.0, 0.3, 6)
+        done, x_b, v_b, pose_error = desired_pose_error(
+            x_error, twist, safety.max_ee_offset_m, safety.max_ee_angle_rad,
+            controller.p_eq_base, controller.R_eq_base, T_base_grasp)
+        assert done
+        expected = controller._desired_pose_error_in_python(x_error, twist, T_base_grasp)
+        for ours, theirs in zip((x_b, v_b, pose_error), expected, strict=True):
+            np.testing.assert_array_equal(ours, theirs)
+            assert np.array_equal(np.signbit(ours), np.signbit(theirs))
+        bounded += not np.array_equal(x_b, x_error)
+    assert 100 <= bounded <= 350  # both bounds reached in some cases, not in all
+
+
+def test_a_pose_error_of_non_finite_inputs_is_left_to_the_python_which_raises(
+    controller: Controller,
+) -> None:
+    safety = controller.params.safety
+    T_base_grasp = controller.robot_model.frame_pose_base(
+        controller.robot_model.nominal_arm_configuration(), "grasp")
+    good = np.zeros(6)
+    for bad_x, bad_v in ((np.array([np.nan, 0, 0, 0, 0, 0.0]), good),
+                         (good, np.array([0, 0, 0, 0, np.inf, 0.0]))):
+        done = desired_pose_error(bad_x, bad_v, safety.max_ee_offset_m, safety.max_ee_angle_rad,
+                                  controller.p_eq_base, controller.R_eq_base, T_base_grasp)[0]
+        assert not done
+        with pytest.raises(InputError, match="must be 6 finite"):
+            controller._desired_pose_error_in_python(bad_x, bad_v, T_base_grasp)
+    # a grasp pose that is not finite
+    T_bad = T_base_grasp.copy()
+    T_bad[1, 1] = np.nan
+    done = desired_pose_error(good, good, safety.max_ee_offset_m, safety.max_ee_angle_rad,
+                              controller.p_eq_base, controller.R_eq_base, T_bad)[0]
+    assert not done
+    with pytest.raises(InputError, match="finite 3×3"):
+        controller._desired_pose_error_in_python(good, good, T_bad)

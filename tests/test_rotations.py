@@ -321,3 +321,32 @@ def test_bad_and_overflowing_inputs_fail_with_the_reference_error_and_message(
         assert got == expected
     else:
         assert _same_bits(got, expected)
+
+
+def test_the_compiled_float_maths_equals_its_python_to_the_bit() -> None:
+    """rotations runs the float maths of _rotation_kernels as Python (``py_func``); the controller's
+    grasp error runs it compiled. Both give the same floats on random rotations, near θ = 0 and π
+    and on every branch of Shepperd's method."""
+    from loadshare import _rotation_kernels as k
+
+    rng = np.random.default_rng(77)
+    branches = set()
+    for i in range(3000):
+        scale = [1e-9, 1e-5, 1e-3, 1.0, math.pi - 1e-7, 3.0][i % 6]
+        r = rng.normal(size=3)
+        r *= scale / np.linalg.norm(r)
+        x, y, z = r.tolist()
+        q = k.quat_of_rotvec(x, y, z)
+        assert q == k.quat_of_rotvec.py_func(x, y, z)
+        n, u = k.unit_quat(*q)
+        assert (n, u) == k.unit_quat.py_func(*q)
+        M = k.matrix_of_unit_quat(*u)
+        assert np.array_equal(M, k.matrix_of_unit_quat.py_func(*u))
+        entries = M.ravel().tolist()
+        qm = k.quat_of_matrix(*entries)
+        assert qm == k.quat_of_matrix.py_func(*entries)
+        assert np.array_equal(k.rotvec_of_unit_quat(*qm), k.rotvec_of_unit_quat.py_func(*qm))
+        tr = entries[0] + entries[4] + entries[8]
+        branches.add(-1 if tr >= max(entries[0], entries[4], entries[8])
+                     else int(np.argmax([entries[0], entries[4], entries[8]])))
+    assert branches == {-1, 0, 1, 2}

@@ -7,7 +7,9 @@ multiply-adds (one rounding for ``a·b + c``). Measured on this machine's numpy 
 
 - (N, 2) @ (2, 2): every entry is ``fma(p₁, r₁ⱼ, p₀ r₀ⱼ)`` for N ≥ 2; for N = 1 numpy takes another
   path, the plain ``p₀ r₀ⱼ + p₁ r₁ⱼ`` with both products rounded;
-- 4×4 @ 4×4: ``a₀b₀`` rounded, then ``a₁b₁``, ``a₂b₂``, ``a₃b₃`` fused in, in order;
+- 4×4 @ 4×4: ``a₀b₀`` rounded, then ``a₁b₁``, ``a₂b₂``, ``a₃b₃`` fused in, in order; 3×3 @ 3×3
+  the same with three terms, also when the right factor is a transposed 3×3 block of a 4×4 pose
+  (``R @ T[:3, :3].T``);
 - (m, 3) @ (3,): ``fma(a₂, x₂, fma(a₀, x₀, a₁ x₁))`` for m ≥ 2, the plain sum in order for m = 1
   (and (N, 2) @ (2,), which :mod:`loadshare.obstacles._direction_kernels` uses: ``fma(a₀, x₀,
   a₁ x₁)`` for N ≥ 2).
@@ -115,6 +117,24 @@ def _row_dot4(A: FloatArray, i: int, B: FloatArray, j: int) -> float:  # pragma:
     for k in range(1, 4):
         acc = fma(A[i, k], B[k, j], acc)  # type: ignore[call-arg]  # (an intrinsic)
     return acc
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def product3(A: FloatArray, B: FloatArray, transpose_b: bool) -> FloatArray:  # pragma: no cover
+    """``A @ B`` (``transpose_b``: ``A @ B[:3, :3].T``) of 3×3 blocks as numpy's BLAS rounds it:
+    ``a₀b₀`` rounded, then ``a₁b₁`` and ``a₂b₂`` fused in, in order."""
+    C = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            if transpose_b:
+                acc = A[i, 0] * B[j, 0]
+                acc = fma(A[i, 1], B[j, 1], acc)  # type: ignore[call-arg]  # (an intrinsic)
+                C[i, j] = fma(A[i, 2], B[j, 2], acc)
+            else:
+                acc = A[i, 0] * B[0, j]
+                acc = fma(A[i, 1], B[1, j], acc)  # type: ignore[call-arg]
+                C[i, j] = fma(A[i, 2], B[2, j], acc)
+    return C
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

@@ -28,7 +28,7 @@ from collections.abc import Callable
 import numpy as np
 
 from loadshare._blas_kernels import points_in_frame
-from loadshare._controller_kernels import cover_board_and_arm
+from loadshare._controller_kernels import cover_board_and_arm, desired_pose_error
 from loadshare.admittance import TwoMassAdmittance, equilibrium_pose_base, x_error_from_poses
 from loadshare.costmap import Costmap
 from loadshare.errors import InputError, ParameterError
@@ -478,16 +478,15 @@ class Controller:
         else:
             ares = self.admittance.step(wres.wrench_grasp, wrench_obs, dt_s)  # reports its clamping
         safety = self.params.safety
-        # The EE offset from X_eq stays inside the arm's workspace (the virtual EE slides along it).
-        bounded = bound_ee_offset(
-            ares.x_error, ares.twist_ee_rel_des, safety.max_ee_offset_m, safety.max_ee_angle_rad
+        # one compiled call (_controller_kernels.desired_pose_error), the floats of the Python
+        done, x_error, twist_ee_rel, pose_error = desired_pose_error(
+            ares.x_error, ares.twist_ee_rel_des, safety.max_ee_offset_m, safety.max_ee_angle_rad,
+            self.p_eq_base, self.R_eq_base, T_base_grasp
         )
-        # Desired relative grasp pose from the virtual state: X_des = X_eq ⊕ X_error.
-        p_des = self.p_eq_base + bounded.x_error[:3]
-        R_des = matrix_from_rotvec(bounded.x_error[3:]) @ self.R_eq_base
-        pose_error = np.concatenate(
-            [p_des - T_base_grasp[:3, 3], rotvec_from_matrix(R_des @ T_base_grasp[:3, :3].T)]
-        )
+        if not done:  # something not finite: the Python steps raise, naming it
+            x_error, twist_ee_rel, pose_error = self._desired_pose_error_in_python(
+                ares.x_error, ares.twist_ee_rel_des, T_base_grasp
+            )
         twist_base_des = ares.twist_base_des
         # The model's cap (field: never-seen space is unknown, not free, and moving toward it is slow).
         cap = self.obstacles.speed_cap_mps(
@@ -511,7 +510,7 @@ class Controller:
                 [twist_base_des[0], twist_base_des[1], math.copysign(w_cap, twist_base_des[2])]
             )
         q = np.concatenate([pose_odom, q_arm])
-        ik = self.ik.solve(q, twist_base_des, bounded.twist_ee_rel, dt_used, pose_error)
+        ik = self.ik.solve(q, twist_base_des, twist_ee_rel, dt_used, pose_error)
 
         # Hard safety layer, independent of the obstacle force: the base can always stop before d_stop.
         status = (
@@ -562,8 +561,8 @@ class Controller:
             wrench_obs=wrench_obs,
             twist_base_virtual=ares.twist_base_des,
             twist_base_virtual_held=held,
-            twist_ee_virtual=bounded.twist_ee_rel,
-            x_error=bounded.x_error,
+            twist_ee_virtual=twist_ee_rel,
+            x_error=x_error,
             dt_s=ares.dt_s,
             dt_clamped=ares.dt_clamped,
             safety_scale=safety_scale,
@@ -577,6 +576,25 @@ class Controller:
             status=status,
             signals=signals,
         )
+
+    def _desired_pose_error_in_python(
+        self, x_error: FloatArray, twist_ee_rel_des: FloatArray, T_base_grasp: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The desired grasp pose's error step by step: (the bounded X_error, the bounded relative
+        EE twist, the pose error (p_des − p_grasp, log(R_des R_graspᵀ))). The floats of
+        ``desired_pose_error``; it raises on what is not finite, naming it."""
+        safety = self.params.safety
+        # The EE offset from X_eq stays inside the arm's workspace (the virtual EE slides along it).
+        bounded = bound_ee_offset(
+            x_error, twist_ee_rel_des, safety.max_ee_offset_m, safety.max_ee_angle_rad
+        )
+        # Desired relative grasp pose from the virtual state: X_des = X_eq ⊕ X_error.
+        p_des = self.p_eq_base + bounded.x_error[:3]
+        R_des = matrix_from_rotvec(bounded.x_error[3:]) @ self.R_eq_base
+        pose_error = np.concatenate(
+            [p_des - T_base_grasp[:3, 3], rotvec_from_matrix(R_des @ T_base_grasp[:3, :3].T)]
+        )
+        return bounded.x_error, bounded.twist_ee_rel, pose_error
 
     def _obstacle_points_base(self, pose_odom: FloatArray) -> FloatArray:
         """Obstacle points for the safety filter (gathered per scan in odom), in base_link."""

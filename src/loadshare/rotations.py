@@ -5,8 +5,9 @@ vector ``r = θ·u`` is the axis ``u`` scaled by the angle ``θ`` [rad]; quatern
 (x, y, z, w) as in ROS messages. Everything goes through the unit quaternion, which keeps both
 directions accurate to rounding near θ = 0 (no 0/0) and near θ = π (no arccos of ≈ −1).
 
-The maths runs on Python floats (the private ``_..._of_...`` helpers, one per conversion); the
-public functions check their input, call them, and build the array once. The two compositions the
+The maths runs on Python floats (the ``_..._of_...`` helpers, one per conversion, written once in
+:mod:`loadshare._rotation_kernels` for Python and compiled code); the public functions check their
+input, call them, and build the array once. The two compositions the
 control cycle calls (:func:`matrix_from_rotvec`, :func:`rotvec_from_matrix`) pass the intermediate
 quaternion along as floats instead of checking it again: it comes from this module.
 """
@@ -18,11 +19,19 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from loadshare import _rotation_kernels as _kernels
 from loadshare.arrays import FloatArray
 from loadshare.arrays import finite_vector as _vector
 from loadshare.errors import InputError
 
 Quat = tuple[float, float, float, float]
+
+# The float maths, one source for Python and compiled code (_rotation_kernels); here as Python.
+_unit_quat_of = _kernels.unit_quat.py_func
+_matrix_of_unit_quat = _kernels.matrix_of_unit_quat.py_func
+_quat_of_matrix_entries = _kernels.quat_of_matrix.py_func
+_quat_of_rotvec = _kernels.quat_of_rotvec.py_func
+_rotvec_of_unit_quat = _kernels.rotvec_of_unit_quat.py_func
 
 
 def _matrix3(name: str, value: ArrayLike) -> list[list[float]]:
@@ -40,65 +49,18 @@ def _matrix3(name: str, value: ArrayLike) -> list[list[float]]:
 
 def _unit(q: tuple[float, ...] | list[float], quat_xyzw: object) -> Quat:
     """``q`` divided by its norm; ``quat_xyzw`` is what the caller was given (for the message)."""
-    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    n, unit = _unit_quat_of(q[0], q[1], q[2], q[3])
     if n < 1e-12:
         raise InputError(f"quat_xyzw = {quat_xyzw!r}: must have a non-zero norm")
-    return q[0] / n, q[1] / n, q[2] / n, q[3] / n
+    return unit
 
 
 def _unit_quat(quat_xyzw: ArrayLike) -> Quat:
     return _unit(_vector("quat_xyzw", quat_xyzw, 4).tolist(), quat_xyzw)
 
 
-def _matrix_of_unit_quat(x: float, y: float, z: float, w: float) -> FloatArray:
-    xx, yy, zz = x * x, y * y, z * z
-    xy, xz, yz = x * y, x * z, y * z
-    xw, yw, zw = x * w, y * w, z * w
-    return np.array(
-        (
-            1 - 2 * (yy + zz), 2 * (xy - zw), 2 * (xz + yw),
-            2 * (xy + zw), 1 - 2 * (xx + zz), 2 * (yz - xw),
-            2 * (xz - yw), 2 * (yz + xw), 1 - 2 * (xx + yy),
-        )
-    ).reshape(3, 3)  # fmt: skip
-
-
 def _quat_of_matrix(rows: list[list[float]]) -> Quat:
-    """Shepperd's method (largest of trace and diagonal), normalised, ``w >= 0``."""
-    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = rows
-    tr = m00 + m11 + m22
-    if tr >= max(m00, m11, m22):
-        s = 2.0 * math.sqrt(max(1.0 + tr, 0.0))
-        q = ((m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, s / 4)
-    elif m00 >= m11 and m00 >= m22:
-        s = 2.0 * math.sqrt(max(1.0 + m00 - m11 - m22, 0.0))
-        q = (s / 4, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s)
-    elif m11 >= m22:
-        s = 2.0 * math.sqrt(max(1.0 - m00 + m11 - m22, 0.0))
-        q = ((m01 + m10) / s, s / 4, (m12 + m21) / s, (m02 - m20) / s)
-    else:
-        s = 2.0 * math.sqrt(max(1.0 - m00 - m11 + m22, 0.0))
-        q = ((m02 + m20) / s, (m12 + m21) / s, s / 4, (m10 - m01) / s)
-    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    x, y, z, w = q[0] / n, q[1] / n, q[2] / n, q[3] / n
-    return (-x, -y, -z, -w) if w < 0.0 else (x, y, z, w)
-
-
-def _quat_of_rotvec(x: float, y: float, z: float) -> Quat:
-    theta = math.sqrt(x * x + y * y + z * z)
-    # sin(θ/2)/θ; its Taylor series below 1e-4 rad is exact to rounding (next term θ⁴/3840)
-    k = math.sin(0.5 * theta) / theta if theta > 1e-4 else 0.5 - theta * theta / 48.0
-    return k * x, k * y, k * z, math.cos(0.5 * theta)
-
-
-def _rotvec_of_unit_quat(x: float, y: float, z: float, w: float) -> FloatArray:
-    if w < 0.0:
-        x, y, z, w = -x, -y, -z, -w
-    s = math.sqrt(x * x + y * y + z * z)
-    if s < 1e-300:
-        return np.zeros(3)
-    k = 2.0 * math.atan2(s, w) / s
-    return np.array((k * x, k * y, k * z))
+    return _quat_of_matrix_entries(*rows[0], *rows[1], *rows[2])
 
 
 def skew(v: ArrayLike) -> FloatArray:

@@ -214,3 +214,43 @@ def limited_base(u: FloatArray, prev: FloatArray, dt: float, speed: float, yaw_r
     out[1] = y
     out[2] = z
     return out
+
+
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _norm3(x: float, y: float, z: float) -> float:  # pragma: no cover (compiled)
+    """|(x, y, z)| as ``np.linalg.norm`` of a 3-vector rounds it (``sqrt(v.dot(v))``: numpy's
+    BLAS sums three products in order, unfused; ``tests/test_limits_kernels.py``)."""
+    return math.sqrt(x * x + y * y + z * z)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _bound_ball(x: FloatArray, v: FloatArray, j: int, radius: float, x_out: FloatArray,
+                v_out: FloatArray) -> None:  # pragma: no cover (compiled)
+    """x[j:j+3] projected onto the ball of ``radius`` and v[j:j+3] without its outward part (x on
+    or beyond it), into the same entries of ``x_out`` and ``v_out``."""
+    r = _norm3(x[j], x[j + 1], x[j + 2])
+    d0, d1, d2 = x[j] / r, x[j + 1] / r, x[j + 2] / r
+    outward = v[j] * d0 + v[j + 1] * d1 + v[j + 2] * d2
+    if outward > 0.0:
+        v_out[j], v_out[j + 1], v_out[j + 2] = v[j] - outward * d0, v[j + 1] - outward * d1, \
+            v[j + 2] - outward * d2
+    scale = radius / r
+    x_out[j], x_out[j + 1], x_out[j + 2] = x[j] * scale, x[j + 1] * scale, x[j + 2] * scale
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def bounded_ee_offset(x_error: FloatArray, twist_ee_rel: FloatArray, max_offset_m: float,
+                      max_angle_rad: float
+                      ) -> tuple[FloatArray, FloatArray, bool]:  # pragma: no cover (compiled)
+    """:func:`~loadshare.safety.limits.bound_ee_offset` of finite (6,) float64 arrays: (the
+    bounded X_error, the twist without its outward parts, whether a bound changed anything), new
+    arrays."""
+    x_out = x_error.copy()
+    v_out = twist_ee_rel.copy()
+    p_inside = _norm3(x_error[0], x_error[1], x_error[2]) < max_offset_m
+    r_inside = _norm3(x_error[3], x_error[4], x_error[5]) < max_angle_rad
+    if not p_inside:
+        _bound_ball(x_error, twist_ee_rel, 0, max_offset_m, x_out, v_out)
+    if not r_inside:
+        _bound_ball(x_error, twist_ee_rel, 3, max_angle_rad, x_out, v_out)
+    return x_out, v_out, not (p_inside and r_inside)

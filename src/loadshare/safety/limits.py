@@ -52,6 +52,7 @@ from loadshare.safety._limits_kernels import (
     STOP_ROUNDING,
     base_accel_scale_of,
     base_speed_scale_of,
+    bounded_ee_offset,
     limit_arm,
     limit_base_floats,
     limited_base,
@@ -304,20 +305,6 @@ class BoundedOffset:
     active: bool
 
 
-def _norm(x: FloatArray) -> float:
-    """|x| as numpy.linalg.norm computes it (the square root of the BLAS dot product)."""
-    return math.sqrt(x.dot(x))
-
-
-def _bound_ball(x: FloatArray, v: FloatArray, radius: float) -> tuple[FloatArray, FloatArray]:
-    """x projected onto the ball of ``radius`` and v without its outward part (x on or beyond it)."""
-    r = _norm(x)
-    direction = x / r
-    outward = float(v.dot(direction))
-    v_out = v - outward * direction if outward > 0.0 else v
-    return x * (radius / r), v_out
-
-
 def bound_ee_offset(x_error: ArrayLike, twist_ee_rel: ArrayLike, max_offset_m: float,
                     max_angle_rad: float) -> BoundedOffset:
     """Keep the EE offset from X_eq (6.5) inside a ball approximating the arm's workspace.
@@ -336,16 +323,10 @@ def bound_ee_offset(x_error: ArrayLike, twist_ee_rel: ArrayLike, max_offset_m: f
     """
     x, _ = _floats("x_error", x_error, 6)
     v, _ = _floats("twist_ee_rel", twist_ee_rel, 6)
-    p, r = x[:3], x[3:]
-    p_inside, r_inside = _norm(p) < max_offset_m, _norm(r) < max_angle_rad
-    if p_inside and r_inside:
-        return BoundedOffset(x.copy(), v.copy(), False)
-    vp, vr = v[:3], v[3:]
-    if not p_inside:
-        p, vp = _bound_ball(p, vp, max_offset_m)
-    if not r_inside:
-        r, vr = _bound_ball(r, vr, max_angle_rad)
-    return BoundedOffset(np.concatenate([p, r]), np.concatenate([vp, vr]), True)
+    # compiled (_limits_kernels.bounded_ee_offset; the numpy code before is
+    # tests/reference/limits_reference.py's reference_bound_ee_offset)
+    return BoundedOffset(*bounded_ee_offset(np.ascontiguousarray(x), np.ascontiguousarray(v),
+                                            float(max_offset_m), float(max_angle_rad)))
 
 
 # --------------------------------------------------------------------------------------------------
