@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from loadshare._controller_kernels import cover_board_and_arm, desired_pose_error
-from loadshare.errors import InputError
 from loadshare.controller import Controller
+from loadshare.errors import InputError
 from loadshare.params import ControllerParams
 from loadshare.safety.filter import BodyRectangle
 from reference.controller_cover import bodies_table as reference_table
