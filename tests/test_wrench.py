@@ -24,6 +24,8 @@ from scipy.spatial.transform import Rotation
 from loadshare.errors import InputError
 from loadshare.params import WrenchParams
 from loadshare.wrench import WrenchPipeline, continuous_deadband
+from reference.wrench_floats import FloatsWrenchPipeline
+from reference.wrench_floats import _deadband as floats_deadband
 from reference.wrench_reference import ReferenceWrenchPipeline, reference_continuous_deadband
 
 # no gravity, no deadband, no filter: the pipeline is just the adjoint
@@ -366,6 +368,38 @@ def test_process_equals_the_reference_over_random_readings_poses_and_dt(name: st
     assert 100 < faults < 1000  # the sequence did exercise the fault path, and not only that
 
 
+@pytest.mark.parametrize("name", sorted(PARAMS))
+def test_the_compiled_step_equals_the_python_floats_it_replaced_to_the_bit(name: str) -> None:
+    # issue 16, session 16: tests/reference/wrench_floats.py is the Python-float pipeline before
+    # the compiled step; every output and the filter's state after it, bit for bit
+    params = PARAMS[name]
+    rng = np.random.default_rng(50 + sorted(PARAMS).index(name))
+    new, old = WrenchPipeline(params), FloatsWrenchPipeline(params)
+    limits = np.array(old._limits)
+    R0 = _rotation(rng)
+    tare_reading = old.gravity_wrench_ft(R0) + rng.normal(size=6)
+    new.tare(tare_reading, R0)
+    old.tare(tare_reading, R0)
+    assert _same_bits(new.bias_ft, old.bias_ft)
+    outcomes = {"ok": 0, "fault": 0}
+    for k in range(1500):
+        R = _rotation(rng)
+        r = rng.normal(size=3) * rng.choice([0.0, 0.05, 1.0])
+        w, dt = _random_reading(rng, limits), _dt(rng)
+        got, expected = new.process(w, R, r, dt), old.process(w, R, r, dt)
+        assert (got.saturated, got.non_finite) == (expected.saturated, expected.non_finite)
+        for field in ("wrench_grasp", "raw_compensated", "wrench_grasp_unfiltered"):
+            assert _same_bits(getattr(got, field), getattr(expected, field)), (k, field)
+        assert _same_bits(new.gravity_wrench_ft(R), old.gravity_wrench_ft(R))
+        assert _same_bits(new._filtered, np.array(old._filtered))
+        assert not np.shares_memory(got.wrench_grasp, new._filtered)
+        outcomes["fault" if expected.fault else "ok"] += 1
+        if k % 500 == 499:
+            new.reset()
+            old.reset()
+    assert outcomes["ok"] > 500 and outcomes["fault"] > 100
+
+
 def test_the_deadband_is_exactly_zero_inside_the_band_and_equals_the_reference_outside() -> None:
     rng = np.random.default_rng(7)
     for _ in range(2000):
@@ -373,6 +407,7 @@ def test_the_deadband_is_exactly_zero_inside_the_band_and_equals_the_reference_o
         v = rng.normal(size=n) * 10.0 ** rng.uniform(-5, 5)
         width = float(rng.choice([0.0, 1e-3, 1.0, 50.0]) * rng.uniform(0.5, 2.0))
         got, expected = continuous_deadband(v, width), reference_continuous_deadband(v, width)
+        assert _same_bits(got, np.array(floats_deadband(v.tolist(), width), dtype=np.float64))
         if np.linalg.norm(v) <= width * (1.0 - 1e-12):
             assert _same_bits(got, expected)  # +0.0 everywhere
         else:
