@@ -1,12 +1,13 @@
-"""The input checks with their fast path (issue 16) find the same faults, with the same messages, as
-the checks they replaced (tests/reference), on seeded random valid, out-of-range and broken inputs."""
+"""The input checks with their fast path (issue 16; compiled in session 16) find the same faults, with
+the same messages, as the checks they replaced (tests/reference), on seeded random valid,
+out-of-range and broken inputs; the fast path passes exactly the plainly valid cycles."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from loadshare.input_check import check_inputs
+from loadshare.input_check import _vectors_usable, check_inputs
 from loadshare.io_types import ControllerInputs, JointStateInput, OdometryInput, WrenchInput
 from loadshare.params import ControllerParams
 from reference.input_check import check_inputs as reference_check_inputs
@@ -36,6 +37,7 @@ def test_the_checks_find_what_the_reference_finds(seed: int) -> None:
     params = ControllerParams()
     lower = np.asarray(params.limits.joint_lower_rad, dtype=np.float64)
     upper = np.asarray(params.limits.joint_upper_rad, dtype=np.float64)
+    outcomes = {True: 0, False: 0}
     for _ in range(1500):
         t = float(rng.uniform(0.0, 100.0))
 
@@ -58,3 +60,14 @@ def test_the_checks_find_what_the_reference_finds(seed: int) -> None:
         ref = reference_check_inputs(inputs, params.watchdog, None, joint_range)
         assert [(f.code, f.input, f.message) for f in ours] == [
             (f.code, f.input, f.message) for f in ref]
+        # the compiled fast path (session 16) says "usable" only where the reference finds
+        # nothing, and it does so for every plainly valid cycle (float64 vectors, float stamps)
+        usable = _vectors_usable(inputs, params.watchdog, joint_range, t)
+        plain = all(type(v) is np.ndarray and v.dtype == np.float64 for v in (
+            inputs.wrench.wrench_ft, inputs.odometry.pose_odom, inputs.odometry.twist_base,
+            inputs.joints.positions_rad, inputs.joints.velocities_radps)) and all(
+            type(x) is float for x in (inputs.wrench.stamp_s, inputs.odometry.stamp_s,
+                                       inputs.joints.stamp_s))
+        assert usable == (plain and not ref), (usable, plain, ref)
+        outcomes[usable] += 1
+    assert outcomes[True] >= 80 and outcomes[False] >= 600

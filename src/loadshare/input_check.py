@@ -7,12 +7,14 @@ error.
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
+from loadshare._input_check_kernels import N_LIMITS, vectors_usable
 from loadshare.arrays import all_finite
 from loadshare.io_types import ControllerInputs, FloatArray, ScanInput, StatusCode
 from loadshare.params import WatchdogParams
@@ -25,6 +27,8 @@ _MAX_SCAN_RANGE_M = 1000.0  # [m] range_max beyond any LIDAR this robot carries
 _MAX_YAW_RAD = 1.0e4  # [rad] |yaw| of odometry (an unwrapped yaw of 1600 turns is still a robot)
 _MAX_SPEED = 100.0  # [m/s, rad/s] any measured base or joint velocity beyond this is not physical
 _NUMERIC_KINDS = frozenset("iuf")  # integer, unsigned, float: not bool, complex, str or object
+_FLOAT64 = np.dtype(np.float64)
+_NO_RANGE = np.zeros(6)  # (read only) the joint range's placeholder when none is checked
 
 
 @dataclass(frozen=True)
@@ -221,6 +225,83 @@ def check_inputs(
         ]
     faults: list[InputFault] = []
     tol = watchdog.future_tolerance_s
+    if not _vectors_usable(inputs, watchdog, joint_range_rad, t):
+        faults = _vector_faults(inputs, watchdog, joint_range_rad, t)
+    for name, scan in (("scan", inputs.scan), ("rear_scan", inputs.rear_scan)):
+        if scan is None:
+            continue
+        scan_faults = check_scan(scan, name)
+        n = np.asarray(scan.ranges_m).size
+        if not scan_faults and expected_scan_beams is not None and n != expected_scan_beams:
+            scan_faults.append(
+                InputFault(
+                    StatusCode.INVALID_INPUT,
+                    name,
+                    f"{name}.ranges_m has {n} beams: expected {expected_scan_beams}",
+                )
+            )
+        if not scan_faults:
+            scan_faults += _stamp_faults(name, scan.stamp_s, t, watchdog.scan_timeout_s, tol)
+        faults += scan_faults
+    return faults
+
+
+def _vectors_usable(
+    inputs: ControllerInputs,
+    watchdog: WatchdogParams,
+    joint_range_rad: tuple[FloatArray, FloatArray] | None,
+    t: float,
+) -> bool:
+    """The common case in one compiled call (:func:`~._input_check_kernels.vectors_usable`):
+    float64 vectors of the right lengths and float stamps, every check passed. False also when
+    unsure (another type): then :func:`_vector_faults` looks, and names the fault if there is one.
+    """
+    wrench, odometry, joints = inputs.wrench, inputs.odometry, inputs.joints
+    vectors = (
+        (getattr(wrench, "wrench_ft", None), 6),
+        (getattr(odometry, "pose_odom", None), 3),
+        (getattr(odometry, "twist_base", None), 3),
+        (getattr(joints, "positions_rad", None), 6),
+        (getattr(joints, "velocities_radps", None), 6),
+    )
+    arrays: list[FloatArray] = []
+    for value, n in vectors:
+        if type(value) is not np.ndarray or value.dtype != _FLOAT64 or value.shape != (n,):
+            return False
+        arrays.append(value)
+    stamps = (getattr(wrench, "stamp_s", None), getattr(odometry, "stamp_s", None),
+              getattr(joints, "stamp_s", None))
+    if type(stamps[0]) is not float or type(stamps[1]) is not float \
+            or type(stamps[2]) is not float:
+        return False
+    lower, upper = (_NO_RANGE, _NO_RANGE) if joint_range_rad is None else joint_range_rad
+    return bool(vectors_usable(
+        arrays[0], arrays[1], arrays[2], arrays[3], arrays[4], lower, upper,
+        joint_range_rad is not None, stamps[0], stamps[1], stamps[2], t, _limits_of(watchdog)))
+
+
+@functools.lru_cache(maxsize=16)
+def _limits_of(watchdog: WatchdogParams) -> FloatArray:
+    """The bounds :func:`~._input_check_kernels.vectors_usable` reads (its ``L_*`` entries)."""
+    limits = np.array([
+        _MAX_SPEED, _MAX_YAW_RAD, watchdog.max_odometry_position_m,
+        watchdog.joint_range_margin_rad, watchdog.future_tolerance_s, watchdog.wrench_timeout_s,
+        watchdog.odometry_timeout_s, watchdog.joints_timeout_s,
+    ], dtype=np.float64)
+    assert limits.size == N_LIMITS
+    limits.setflags(write=False)
+    return limits
+
+
+def _vector_faults(
+    inputs: ControllerInputs,
+    watchdog: WatchdogParams,
+    joint_range_rad: tuple[FloatArray, FloatArray] | None,
+    t: float,
+) -> list[InputFault]:
+    """The faults of the wrench, the odometry and the joints: each one's values, then its stamp."""
+    faults: list[InputFault] = []
+    tol = watchdog.future_tolerance_s
 
     # (name, the input, its (field, length) vectors, timeout, what the message says is allowed)
     vector_inputs = (
@@ -247,10 +328,6 @@ def check_inputs(
         ),
     )
     for name, value, vectors, timeout_s, allowed in vector_inputs:
-        if _plainly_valid(name, [getattr(value, f, None) for f, _ in vectors],
-                          [n for _, n in vectors], watchdog, joint_range_rad):
-            faults += _stamp_faults(name, getattr(value, "stamp_s", None), t, timeout_s, tol)
-            continue
         arrays = {f: finite_vector_or_none(getattr(value, f, None), n) for f, n in vectors}
         if any(a is None for a in arrays.values()):
             faults.append(InputFault(StatusCode.INVALID_INPUT, name, allowed))
@@ -260,61 +337,7 @@ def check_inputs(
             faults.append(range_fault)
         else:
             faults += _stamp_faults(name, getattr(value, "stamp_s", None), t, timeout_s, tol)
-
-    for name, scan in (("scan", inputs.scan), ("rear_scan", inputs.rear_scan)):
-        if scan is None:
-            continue
-        scan_faults = check_scan(scan, name)
-        n = np.asarray(scan.ranges_m).size
-        if not scan_faults and expected_scan_beams is not None and n != expected_scan_beams:
-            scan_faults.append(
-                InputFault(
-                    StatusCode.INVALID_INPUT,
-                    name,
-                    f"{name}.ranges_m has {n} beams: expected {expected_scan_beams}",
-                )
-            )
-        if not scan_faults:
-            scan_faults += _stamp_faults(name, scan.stamp_s, t, watchdog.scan_timeout_s, tol)
-        faults += scan_faults
     return faults
-
-
-def _plainly_valid(
-    name: str,
-    values: list[object],
-    lengths: list[int],
-    watchdog: WatchdogParams,
-    joint_range_rad: tuple[FloatArray, FloatArray] | None,
-) -> bool:
-    """Whether an input's vectors are float64 arrays of their lengths, finite and within range.
-
-    The common case in Python floats, without building arrays; False also when unsure (another
-    type, a sum that overflows): then the full checks run and name the fault, if there is one.
-    """
-    rows = []
-    for value, n in zip(values, lengths, strict=True):
-        if type(value) is not np.ndarray or value.dtype != np.float64 or value.shape != (n,):
-            return False
-        row = value.tolist()
-        if not math.isfinite(sum(row)):  # a finite sum has finite terms
-            return False
-        rows.append(row)
-    if name == "odometry":
-        (x, y, yaw), twist = rows
-        bound = watchdog.max_odometry_position_m
-        return (max(abs(v) for v in twist) <= _MAX_SPEED and abs(yaw) <= _MAX_YAW_RAD
-                and max(abs(x), abs(y)) <= bound)
-    if name == "joints":
-        q, qdot = rows
-        if max(abs(v) for v in qdot) > _MAX_SPEED:
-            return False
-        if joint_range_rad is None:
-            return True
-        margin = watchdog.joint_range_margin_rad
-        lower, upper = (b.tolist() for b in joint_range_rad)
-        return all(lo - margin <= v <= hi + margin for v, lo, hi in zip(q, lower, upper, strict=True))
-    return True
 
 
 def _range_fault(
