@@ -509,8 +509,8 @@ class Controller:
             twist_base_des = np.array(
                 [twist_base_des[0], twist_base_des[1], math.copysign(w_cap, twist_base_des[2])]
             )
-        q = np.concatenate([pose_odom, q_arm])
-        ik = self.ik.solve(q, twist_base_des, twist_ee_rel, dt_used, pose_error)
+        # (every input a finite float64 array built above: the checks of ik.solve hold)
+        ik = self.ik.solve_checked(q_arm, twist_base_des, twist_ee_rel, dt_used, pose_error)
 
         # Hard safety layer, independent of the obstacle force: the base can always stop before d_stop.
         status = (

@@ -133,8 +133,24 @@ class TaskPriorityIK:
         rhs = _vector("twist_ee_rel_des", twist_ee_rel_des, 6)
         if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and dt_s > 0.0):
             raise InputError(f"dt_s = {dt_s!r}: must be a finite number > 0")
-        if pose_error_base is not None:
-            error = _vector("pose_error_base", pose_error_base, 6)
+        error = None if pose_error_base is None else _vector("pose_error_base", pose_error_base, 6)
+        return self.solve_checked(q_arm, xdot1, rhs, float(dt_s), error)
+
+    def solve_checked(
+        self,
+        q_arm: FloatArray,
+        twist_base_des: FloatArray,
+        twist_ee_rel_des: FloatArray,
+        dt_s: float,
+        pose_error_base: FloatArray | None,
+    ) -> IKResult:
+        """:meth:`solve` for inputs already in the form it checks them into: ``q_arm`` (6,),
+        ``twist_base_des`` (3,), ``twist_ee_rel_des`` and ``pose_error_base`` (6,) (or None)
+        finite float64 arrays, ``dt_s`` a finite float > 0. The controller's hot path (it builds
+        them so each cycle, and the command limiter after the IK checks what reaches the motors);
+        nothing is checked again, so anything else is undefined here: call :meth:`solve`."""
+        xdot1, rhs, error = twist_base_des, twist_ee_rel_des, pose_error_base
+        if error is not None:
             gain = self.params.ee_position_gain
             # in Python floats: an overflow is inf without numpy's errstate (the same IEEE sums)
             total = np.array([r + gain * e for r, e in zip(rhs.tolist(), error.tolist(), strict=True)])
@@ -174,7 +190,7 @@ class TaskPriorityIK:
             p.limit_margin_rad,
             p.limit_avoidance_gain,
             base_ratio,
-            float(dt_s),
+            dt_s,
         )
         if scale < 1.0:
             vx, vy, wz = vx * scale, vy * scale, wz * scale
