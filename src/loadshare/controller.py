@@ -60,6 +60,10 @@ from loadshare.wrench import WrenchPipeline
 
 # the board is above what is inside its outline, the arm is not (SafetyFilter.set_extra_shapes)
 _BOARD_AND_ARM_ABOVE_INSIDE = np.array([True, False])
+# the cycle's statuses without a fault (Status is frozen: one instance each serves every cycle)
+_OK = Status()
+_BLOCKED = Status(code=StatusCode.BLOCKED, message="pulled into a dead end")
+_FILTER_STATUS: dict[str, Status] = {}  # per safety-filter state, made on its first cycle
 _MAX_TARGET_LEAD_RAD = (
     0.05  # [rad] how far a streamed joint target may run ahead of the measurement
 )
@@ -117,6 +121,13 @@ class Controller:
             frame: np.linalg.inv(T_base_grasp0) @ self.robot_model.frame_pose_base(np.zeros(6), frame)
             for frame in ("ft_sensor", "board", "board_end")
         }
+        # the board-and-arm cover's fixed arguments (_cover_board_and_arm; these groups of the
+        # parameters never change at run time: change_params)
+        fp, robot, mount = self.params.field_model, self.params.robot, self.params.robot.arm_mount_xyz_m
+        self._cover_constants = (
+            self._T_grasp["board"], float(robot.board_length_m), float(fp.board_width_m),
+            float(mount[0]), float(mount[1]), float(self.params.safety.arm_half_width_m),
+            float(fp.human_offset_m), float(fp.human_mask_radius_m))
         half_extents = footprint_half_extents(self.params.costmap.footprint_m)
         self.safety_filter: SafetyFilter | None = None
         if self.params.safety.enabled:
@@ -513,11 +524,7 @@ class Controller:
         ik = self.ik.solve_checked(q_arm, twist_base_des, twist_ee_rel, dt_used, pose_error)
 
         # Hard safety layer, independent of the obstacle force: the base can always stop before d_stop.
-        status = (
-            Status(code=StatusCode.BLOCKED, message="pulled into a dead end")
-            if blocked
-            else Status()
-        )
+        status = _BLOCKED if blocked else _OK
         twist_safe, safety_scale = ik.twist_base, ik.scale
         if self.safety_filter is not None:
             if safety.cover_board_and_arm:
@@ -531,7 +538,9 @@ class Controller:
             )
             twist_safe, safety_scale = sres.twist_base, ik.scale * sres.scale
             if sres.state != "ok" and not blocked:
-                status = Status(code=sres.status_code, message=f"safety filter: {sres.state}")
+                status = _FILTER_STATUS.get(sres.state) or _FILTER_STATUS.setdefault(
+                    sres.state, Status(code=sres.status_code, message=f"safety filter: {sres.state}")
+                )
         # Every command within the Ridgeback and UR10 limits (one factor per vector, acceleration too).
         # the IK's own Jacobian of the grasp at this q_arm (its arm columns): no second Pinocchio call
         assert ik.jacobian_base is not None  # TaskPriorityIK.solve always returns it
@@ -630,15 +639,10 @@ class Controller:
             The points without the partner's (N', 2), base_link [m].
         """
         assert self.safety_filter is not None
-        fp, robot = self.params.field_model, self.params.robot
-        mount = robot.arm_mount_xyz_m
-        c, s = math.cos(pose_odom[2]), math.sin(pose_odom[2])
+        x, y, yaw = pose_odom.tolist()
         points_base, shapes = cover_board_and_arm(
-            self._filter_points_odom, float(pose_odom[0]), float(pose_odom[1]), c, s,
-            T_base_grasp, self._T_grasp["board"], float(robot.board_length_m),
-            float(fp.board_width_m), float(mount[0]), float(mount[1]),
-            float(self.params.safety.arm_half_width_m), float(fp.human_offset_m),
-            float(fp.human_mask_radius_m))
+            self._filter_points_odom, x, y, math.cos(yaw), math.sin(yaw), T_base_grasp,
+            *self._cover_constants)
         # a point under the board's outline is an obstacle lower than the board (a prism as tall
         # would be in contact): it is not the board's to avoid
         self.safety_filter.set_extra_shapes(shapes, _BOARD_AND_ARM_ABOVE_INSIDE)
