@@ -327,6 +327,16 @@ def _random_reading(rng: np.random.Generator, limits: FloatArray) -> FloatArray:
     return w
 
 
+def _tare_both(rng: np.random.Generator, new: WrenchPipeline,
+               ref: ReferenceWrenchPipeline | FloatsWrenchPipeline) -> None:
+    """Tare both at a random wrist pose with a reading near the payload's weight; same bias."""
+    R0 = _rotation(rng)
+    tare_reading = ref.gravity_wrench_ft(R0) + rng.normal(size=6)
+    new.tare(tare_reading, R0)
+    ref.tare(tare_reading, R0)
+    assert _same_bits(new.bias_ft, ref.bias_ft)
+
+
 def _dt(rng: np.random.Generator) -> float:
     return float(rng.choice([0.01 + rng.normal() * 1e-4, 0.0, -0.01, 1e-7, 0.5, 1e3, 0.002]))
 
@@ -340,11 +350,7 @@ def test_process_equals_the_reference_over_random_readings_poses_and_dt(name: st
     rng = np.random.default_rng(sorted(PARAMS).index(name))
     new, ref = WrenchPipeline(params), ReferenceWrenchPipeline(params)
     limits = ref._limits.copy()
-    R0 = _rotation(rng)
-    tare_reading = ref.gravity_wrench_ft(R0) + rng.normal(size=6)
-    new.tare(tare_reading, R0)
-    ref.tare(tare_reading, R0)
-    assert _same_bits(new.bias_ft, ref.bias_ft)
+    _tare_both(rng, new, ref)
     faults, scale = 0, 0.0
     for k in range(1500):
         R = _rotation(rng)
@@ -376,11 +382,7 @@ def test_the_compiled_step_equals_the_python_floats_it_replaced_to_the_bit(name:
     rng = np.random.default_rng(50 + sorted(PARAMS).index(name))
     new, old = WrenchPipeline(params), FloatsWrenchPipeline(params)
     limits = np.array(old._limits)
-    R0 = _rotation(rng)
-    tare_reading = old.gravity_wrench_ft(R0) + rng.normal(size=6)
-    new.tare(tare_reading, R0)
-    old.tare(tare_reading, R0)
-    assert _same_bits(new.bias_ft, old.bias_ft)
+    _tare_both(rng, new, old)
     outcomes = {"ok": 0, "fault": 0}
     for k in range(1500):
         R = _rotation(rng)
