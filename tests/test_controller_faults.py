@@ -287,7 +287,7 @@ def test_an_exception_inside_the_cycle_becomes_a_controlled_stop(model, monkeypa
     def broken(*args, **kwargs):
         raise FloatingPointError("injected failure of the IK")
 
-    monkeypatch.setattr(c.ik, "solve", broken)
+    monkeypatch.setattr(c.ik, "solve_checked", broken)  # (what the cycle calls)
     for _ in range(3):
         cmd = c.step(bench.inputs(with_scan=True), DT)
         assert cmd.status.code == StatusCode.INVALID_INPUT

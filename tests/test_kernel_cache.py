@@ -49,9 +49,13 @@ def test_after_compile_kernels_the_node_warm_up_loads_every_kernel_from_the_cach
     assert abs(seconds["total_s"] - sum(seconds[p] for p in parts)) < 1e-9
 
     counts = json.loads(_python("-c", _COUNT_MISSES))
-    # the defaults' chain ran: the field model (its step, with numpy's BLAS), safety filter,
-    # whole-body IK, display costmap (its updater)
-    assert {"model_step", "filter_prepare", "filter_finish", "arm_command",
-            "serve"} <= set(counts["kernels"])
+    # the defaults' chain ran: the field model (its step, with numpy's BLAS), safety filter (one
+    # call with daqp's C solver where it is bound, else two around daqp.solve), whole-body IK,
+    # display costmap (its updater)
+    from loadshare.safety import _daqp_binding
+
+    filter_kernels = ({"filter_step"} if _daqp_binding.AVAILABLE
+                      else {"filter_prepare", "filter_finish"})
+    assert {"model_step", *filter_kernels, "arm_command", "serve"} <= set(counts["kernels"])
     assert counts["misses"] == {}
     assert counts["hits"] >= len(counts["kernels"])
