@@ -491,8 +491,8 @@ class Controller:
         safety = self.params.safety
         # one compiled call (_controller_kernels.desired_pose_error), the floats of the Python
         done, x_error, twist_ee_rel, pose_error = desired_pose_error(
-            ares.x_error, ares.twist_ee_rel_des, safety.max_ee_offset_m, safety.max_ee_angle_rad,
-            self.p_eq_base, self.R_eq_base, T_base_grasp
+            ares.x_error, ares.twist_ee_rel_des, float(safety.max_ee_offset_m),
+            float(safety.max_ee_angle_rad), self.p_eq_base, self.R_eq_base, T_base_grasp
         )
         if not done:  # something not finite: the Python steps raise, naming it
             x_error, twist_ee_rel, pose_error = self._desired_pose_error_in_python(

@@ -275,6 +275,9 @@ def _vectors_usable(
             or type(stamps[2]) is not float:
         return False
     lower, upper = (_NO_RANGE, _NO_RANGE) if joint_range_rad is None else joint_range_rad
+    for bound in (lower, upper):
+        if type(bound) is not np.ndarray or bound.dtype != _FLOAT64 or bound.shape != (6,):
+            return False
     return bool(vectors_usable(
         arrays[0], arrays[1], arrays[2], arrays[3], arrays[4], lower, upper,
         joint_range_rad is not None, stamps[0], stamps[1], stamps[2], t, _limits_of(watchdog)))
