@@ -114,3 +114,20 @@ def test_the_projection_is_the_same_with_and_without_the_binding(
             theirs.feasible, theirs.active, theirs.iterations)
         np.testing.assert_array_equal(ours.z, theirs.z)
         np.testing.assert_array_equal(ours.multipliers, theirs.multipliers)
+
+
+@needs_binding
+def test_arrays_that_are_not_contiguous_take_daqp_solve_with_the_same_result() -> None:
+    """The structs point into the arrays' memory: a strided view must not reach the compiled call
+    (it would read other numbers); ``solve_prepared`` hands it to ``daqp.solve``."""
+    rng = np.random.default_rng(13)
+    for _ in range(50):
+        f, A, b = _problem(rng, True)
+        wide = np.zeros((A.shape[0], 2 * A.shape[1]))
+        wide[:, ::2] = A
+        strided = wide[:, ::2]
+        assert not strided.flags.c_contiguous
+        ours, theirs = solve_prepared(f, strided, b), solve_by_binding(f, A, b)
+        assert ours[0] == theirs[0] and ours[3] == theirs[3]
+        np.testing.assert_array_equal(ours[1], theirs[1])
+        np.testing.assert_array_equal(ours[2], theirs[2])

@@ -92,7 +92,8 @@ def solve_prepared(f: FloatArray, A: FloatArray, upper: FloatArray
         (feasible, z (the solution; meaningless when infeasible), the (m,) Lagrange multipliers,
         iterations).
     """
-    if _daqp_binding.AVAILABLE:
+    if (_daqp_binding.AVAILABLE and A.flags.c_contiguous and f.flags.c_contiguous
+            and upper.flags.c_contiguous):  # (the structs point into the arrays' memory)
         return projection_by_daqp(f, A, upper, _daqp_binding.SETTINGS)
     return solve_by_binding(f, A, upper)
 
