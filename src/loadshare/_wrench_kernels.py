@@ -71,8 +71,8 @@ def wrench_step(w: FloatArray, R: FloatArray, r: FloatArray, dt: float, bias: Fl
     Returns:
         (code: OK, NOT_FINITE or SATURATED; the filtered F_ext at the grasp (6,), the compensated
         reading (6,), the deadbanded one before the low-pass (6,), the low-pass's new state (6,)
-        (``filtered`` itself unless OK with the low-pass on)). The last three outputs but the
-        compensated reading are meaningless unless OK.
+        (``filtered`` itself unless OK with the low-pass on)). Unless OK, only the compensated
+        reading is meaningful.
     """
     g = gravity_ft(R, consts)
     compensated = np.empty(6)
